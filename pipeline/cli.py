@@ -1,0 +1,117 @@
+"""The ``lrauv-fdd`` command line.
+
+Every stage's error (`pipeline.errors.LrauvFddError`) is printed as one line on stderr with exit status 2.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from typing import Sequence
+
+from pipeline.errors import LrauvFddError, SimulationError
+from pipeline.vehicle.config import default_vehicle_path, load_vehicle_config
+from pipeline.vehicle.extensions import CATALOGUE, ModelExtensions
+
+
+def _package_version() -> str:
+    try:
+        return version("lrauv-fdd")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def _parse_extensions(pairs: Sequence[str]) -> ModelExtensions:
+    known = {spec.name for spec in CATALOGUE}
+    values: dict[str, float] = {}
+    for pair in pairs:
+        name, sep, text = pair.partition("=")
+        if not sep or name not in known:
+            raise SimulationError("--set", f"expected NAME=VALUE with NAME one of {sorted(known)}, got {pair!r}")
+        try:
+            values[name] = float(text)
+        except ValueError:
+            raise SimulationError("--set", f"{name}: {text!r} is not a number") from None
+    try:
+        return ModelExtensions(**values)
+    except ValueError as exc:
+        raise SimulationError("--set", str(exc)) from None
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from pipeline import manoeuvres
+    from pipeline.simulate import DEFAULT_FORCED_STATES, simulate
+    from pipeline.trajectory import summarise_trajectory, trajectory_frame, write_trajectory
+
+    vehicle = load_vehicle_config(args.vehicle)
+    vc = vehicle.coefficients
+    if args.script:
+        manoeuvre = manoeuvres.script_manoeuvre(vc, args.script, args.dt)
+    elif args.yoyo:
+        manoeuvre = manoeuvres.yoyo_manoeuvre(vc, args.duration, args.dt)
+    else:
+        manoeuvre = manoeuvres.constant_manoeuvre(vc, args.duration, args.dt, elevator_deg=args.elevator,
+                                                  rudder_deg=args.rudder, speed=args.speed,
+                                                  mass_position=args.mass_position)
+    extensions = _parse_extensions(args.set)
+    forced = DEFAULT_FORCED_STATES if args.force_speed else ()
+    x0 = manoeuvre.measured[0].copy()
+    states = simulate(vehicle, manoeuvre.controls, x0, extensions=extensions, measured=manoeuvre.measured,
+                      forced_states=forced)
+    frame = trajectory_frame(manoeuvre.time, states, manoeuvre.controls)
+    print(summarise_trajectory(frame))
+    if args.out:
+        write_trajectory(frame, args.out)
+        print(f"wrote {len(frame)} samples to {args.out}")
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from pipeline.demo import run_demo
+
+    run_demo(load_vehicle_config(args.vehicle))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="lrauv-fdd", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_package_version()}")
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    sim = commands.add_parser("simulate", help="simulate a constant-input or scripted manoeuvre")
+    sim.add_argument("--vehicle", type=Path, default=default_vehicle_path(), help="vehicle YAML")
+    sim.add_argument("--duration", type=float, default=600.0, help="duration [s] (default 600)")
+    sim.add_argument("--dt", type=float, default=0.4, help="time step [s] (default 0.4)")
+    sim.add_argument("--elevator", type=float, default=0.0, help="constant elevator angle [deg]")
+    sim.add_argument("--rudder", type=float, default=0.0, help="constant rudder angle [deg]")
+    sim.add_argument("--speed", type=float, default=1.0, help="speed [m/s]; thrust balances drag at it")
+    sim.add_argument("--mass-position", type=float, default=0.0, help="battery position [m], + forward")
+    sim.add_argument("--yoyo", action="store_true", help="scripted open-loop yo-yo instead of constant inputs")
+    sim.add_argument("--script", type=Path, help="CSV script with columns time, elevator_deg, rudder_deg, "
+                                                  "speed, mass_position")
+    sim.add_argument("--force-speed", action="store_true",
+                     help="force u (and p, φ) from the script, as the reference's partial simulation")
+    sim.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                     help="a model extension, e.g. elevator_offset=1.5 (deg); repeatable")
+    sim.add_argument("--out", type=Path, help="write the trajectory (.csv or .parquet)")
+    sim.set_defaults(handler=_cmd_simulate)
+
+    demo = commands.add_parser("demo", help="the main job: a demonstration of the model and simulator")
+    demo.add_argument("--vehicle", type=Path, default=default_vehicle_path(), help="vehicle YAML")
+    demo.set_defaults(handler=_cmd_demo)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.handler(args)
+    except LrauvFddError as exc:
+        print(f"lrauv-fdd: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

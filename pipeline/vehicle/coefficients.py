@@ -1,0 +1,98 @@
+"""The coefficient set of one vehicle, as the compiled kernels see it.
+
+`VehicleCoefficients` is a `typing.NamedTuple` of floats so that numba passes it to compiled code as a
+plain struct: field access costs nothing and the field names are the symbols of the reference
+(Appendix A, SNAME notation: ``Muw`` is the pitch moment per unit u·w). Values are SI throughout; the
+YAML files in ``configs/vehicles`` hold them with units and sources (see `pipeline.vehicle.config`).
+
+Glossary of the less obvious names
+----------------------------------
+x_g_fixed
+    x of the centre of gravity of the vehicle without the movable battery and the drop weight [m].
+movable_mass, drop_weight_mass, drop_weight_x
+    The battery on the moving tray [kg] and drop weight #1 [kg] at x [m]; together they set x_G
+    (see `pipeline.vehicle.model.center_of_gravity_x`).
+fin_offset
+    Distance of every fin from the hull centreline [m] (App. A "zfin").
+fin_crossflow_drag, fin_min_drag, fin_oswald_efficiency
+    CDC, Cd0 and e of the fin model: C_L = dCL·α + (CDC/ARE)·α|α|, C_D = Cd0 + C_L²/(π·ARE·e).
+fin_speed_cutoff
+    Local flow speed [m/s] below which a fin makes no force (the fin model's guard against 0/0).
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+
+class VehicleCoefficients(NamedTuple):
+    """Every coefficient of the 6-DOF model, SI units (see the YAML for each unit and source)."""
+
+    rho: float
+    g: float
+    mass: float
+    volume: float
+    x_g_fixed: float
+    y_g: float
+    z_g: float
+    x_b: float
+    y_b: float
+    z_b: float
+    Ixx: float
+    Iyy: float
+    Izz: float
+    movable_mass: float
+    drop_weight_mass: float
+    drop_weight_x: float
+    Xudot: float
+    Yvdot: float
+    Zwdot: float
+    Kpdot: float
+    Mqdot: float
+    Nrdot: float
+    Yrdot: float
+    Nvdot: float
+    Zqdot: float
+    Mwdot: float
+    Xuu: float
+    Xvv: float
+    Xww: float
+    Xqq: float
+    Xrr: float
+    Xwq: float
+    Xvr: float
+    Yvv: float
+    Yrr: float
+    Yuv: float
+    Yur: float
+    Ywp: float
+    Ypq: float
+    Zww: float
+    Zqq: float
+    Zuw: float
+    Zuq: float
+    Zvp: float
+    Zrp: float
+    Kpp: float
+    Mww: float
+    Mqq: float
+    Muw: float
+    Muq: float
+    Mvp: float
+    Mrp: float
+    Nvv: float
+    Nrr: float
+    Nuv: float
+    Nur: float
+    Nwp: float
+    Npq: float
+    fin_area: float
+    fin_x: float
+    fin_offset: float
+    fin_lift_slope: float
+    fin_aspect_ratio: float
+    fin_crossflow_drag: float
+    fin_min_drag: float
+    fin_oswald_efficiency: float
+    fin_stall_angle: float
+    fin_speed_cutoff: float
+    propeller_torque: float

@@ -1,0 +1,153 @@
+"""Vehicle configurations: YAML files in ``configs/vehicles`` → a frozen, validated `VehicleConfig`.
+
+A file lists every coefficient as ``name: {value: ..., unit: ..., source: ...}``. A second vehicle or
+configuration is a file with ``base: <other file>`` that overrides only some coefficients, either with the
+same mapping or a bare number (the unit and source of the base are kept, the source notes the override).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Mapping
+
+import yaml
+
+from pipeline.errors import ConfigError
+from pipeline.vehicle.coefficients import VehicleCoefficients
+
+COEFFICIENT_NAMES: tuple[str, ...] = VehicleCoefficients._fields
+_TOP_LEVEL_KEYS = {"name", "description", "base", "coefficients"}
+_ENTRY_KEYS = {"value", "unit", "source", "appendix_a"}
+
+
+@dataclass(frozen=True)
+class VehicleConfig:
+    """One vehicle configuration.
+
+    Attributes
+    ----------
+    name : str
+        Short name, e.g. ``"tethys"``.
+    coefficients : VehicleCoefficients
+        Every model coefficient in SI units, ready for the compiled kernels.
+    units, sources : Mapping[str, str]
+        Unit and provenance of each coefficient, as written in the YAML.
+    files : tuple[Path, ...]
+        The files this configuration was read from, base first.
+    """
+
+    name: str
+    description: str
+    coefficients: VehicleCoefficients
+    units: Mapping[str, str] = field(repr=False)
+    sources: Mapping[str, str] = field(repr=False)
+    files: tuple[Path, ...] = ()
+
+    def replace(self, **changes: float) -> "VehicleConfig":
+        """A copy with some coefficients changed (names as in `VehicleCoefficients`)."""
+        unknown = set(changes) - set(COEFFICIENT_NAMES)
+        if unknown:
+            raise ConfigError(self.name, f"unknown coefficient(s) {sorted(unknown)}")
+        return VehicleConfig(self.name, self.description, self.coefficients._replace(**changes),
+                             self.units, self.sources, self.files)
+
+
+def _read_yaml(path: Path) -> dict[str, Any]:
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(path, f"cannot read file ({exc.strerror or exc})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise ConfigError(path, f"not valid YAML{where}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(path, "expected a mapping at the top level")
+    unknown = set(data) - _TOP_LEVEL_KEYS
+    if unknown:
+        raise ConfigError(path, f"unknown top-level key(s) {sorted(unknown)}")
+    return data
+
+
+def _entry_value(path: Path, name: str, entry: Any) -> tuple[float, str | None, str | None]:
+    """Value, unit and source of one coefficient entry (a mapping or a bare number)."""
+    if isinstance(entry, dict):
+        unknown = set(entry) - _ENTRY_KEYS
+        if unknown:
+            raise ConfigError(path, f"coefficients.{name}: unknown field(s) {sorted(unknown)}")
+        if "value" not in entry:
+            raise ConfigError(path, f"coefficients.{name}: no 'value'")
+        raw, unit, source = entry["value"], entry.get("unit"), entry.get("source")
+    else:
+        raw, unit, source = entry, None, None
+    if isinstance(raw, bool) or not isinstance(raw, (int, float)):
+        raise ConfigError(path, f"coefficients.{name}: value {raw!r} is not a number")
+    value = float(raw)
+    if not math.isfinite(value):
+        raise ConfigError(path, f"coefficients.{name}: value {raw!r} is not finite")
+    return value, None if unit is None else str(unit), None if source is None else str(source)
+
+
+def load_vehicle_config(path: str | Path) -> VehicleConfig:
+    """Read a vehicle configuration, following ``base:`` links.
+
+    Parameters
+    ----------
+    path : str or Path
+        A YAML file in the layout of ``configs/vehicles/tethys.yaml``.
+
+    Raises
+    ------
+    ConfigError
+        One line naming the file and the key: missing file, bad YAML, unknown key, missing, non-numeric
+        or non-finite coefficient, or a ``base`` cycle.
+    """
+    chain: list[tuple[Path, dict[str, Any]]] = []
+    current = Path(path)
+    while True:
+        resolved = current.resolve()
+        if any(resolved == p for p, _ in chain):
+            raise ConfigError(path, f"'base' links form a cycle through {current}")
+        data = _read_yaml(current)
+        chain.append((resolved, data))
+        if "base" not in data:
+            break
+        current = current.parent / str(data["base"])
+
+    values: dict[str, float] = {}
+    units: dict[str, str] = {}
+    sources: dict[str, str] = {}
+    for file, data in reversed(chain):
+        entries = data.get("coefficients") or {}
+        if not isinstance(entries, dict):
+            raise ConfigError(file, "'coefficients' must be a mapping")
+        for name, entry in entries.items():
+            if name not in COEFFICIENT_NAMES:
+                raise ConfigError(file, f"coefficients.{name}: unknown coefficient")
+            value, unit, source = _entry_value(file, name, entry)
+            values[name] = value
+            if unit is not None:
+                units[name] = unit
+            sources[name] = source if source is not None else f"override in {file.name}"
+    missing = [n for n in COEFFICIENT_NAMES if n not in values]
+    if missing:
+        raise ConfigError(chain[0][0], f"coefficients.{missing[0]}: missing"
+                          + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""))
+    top = chain[0][1]
+    return VehicleConfig(
+        name=str(top.get("name", chain[0][0].stem)),
+        description=str(top.get("description", "")),
+        coefficients=VehicleCoefficients(**values),
+        units=MappingProxyType(units),
+        sources=MappingProxyType(sources),
+        files=tuple(p for p, _ in reversed(chain)),
+    )
+
+
+def default_vehicle_path() -> Path:
+    """``configs/vehicles/tethys.yaml`` of this checkout (the project's baseline model)."""
+    return Path(__file__).resolve().parents[2] / "configs" / "vehicles" / "tethys.yaml"

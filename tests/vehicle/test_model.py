@@ -1,0 +1,107 @@
+import math
+
+import numpy as np
+import pytest
+
+from pipeline.vehicle.extensions import actual_elevator
+from pipeline.vehicle.model import (
+    center_of_gravity_x,
+    fin_forces,
+    generalized_forces,
+    hydrostatic_forces,
+    mass_matrix,
+    weight_and_buoyancy,
+)
+
+
+@pytest.mark.parametrize("x_g", [-0.004, -0.0009, 0.0, 0.003])
+def test_mass_matrix_is_symmetric_positive_definite(tethys, x_g):
+    m = mass_matrix(tethys.coefficients, x_g)
+    np.testing.assert_allclose(m, m.T, atol=0)
+    assert np.all(np.linalg.eigvalsh(m) > 0)
+    assert m[4, 4] == pytest.approx(41.980233 + 33.463086)
+
+
+def test_center_of_gravity_from_battery_as_the_reference(tethys):
+    vc = tethys.coefficients
+    assert center_of_gravity_x(vc, 0.0, 0.0) == pytest.approx(1.0 * -0.133 / 147.8671)
+    assert center_of_gravity_x(vc, 0.01, 0.0) - center_of_gravity_x(vc, 0.0, 0.0) == pytest.approx(26 * 0.01 / 147.8671)
+    assert center_of_gravity_x(vc, 0.0, 0.002) - center_of_gravity_x(vc, 0.0, 0.0) == pytest.approx(0.002)
+
+
+def test_weight_and_buoyancy_are_separate(tethys):
+    vc = tethys.coefficients
+    w, b = weight_and_buoyancy(vc, 0.0, 0.0)
+    assert b == pytest.approx(w)
+    w2, b2 = weight_and_buoyancy(vc, -0.5, 0.0)
+    assert w2 == w and b2 - w == pytest.approx(-0.5 * vc.g)
+    _, b3 = weight_and_buoyancy(vc, 0.0, 1e-4)
+    assert b3 - b == pytest.approx(vc.rho * vc.g * 1e-4)
+
+
+def test_hydrostatics_heavy_vehicle_pushes_down_and_roll_uses_phi():
+    # heavy by 10 N, rolled 30 deg, pitched 0: the net weight splits into +Y and +Z body forces
+    x, y, z, k, m, n = hydrostatic_forces(1010.0, 1000.0, 0, 0, 0.01, 0, 0, 0, math.sin(math.radians(30)),
+                                          math.cos(math.radians(30)), 0.0, 1.0)
+    assert x == pytest.approx(0) and y == pytest.approx(5.0) and z == pytest.approx(10 * math.cos(math.radians(30)))
+    # z_G below the centre of buoyancy rights the vehicle: roll moment opposes positive roll
+    assert k < 0
+
+
+def test_positive_elevator_pushes_tail_up_and_nose_down(tethys):
+    vc = tethys.coefficients
+    x, y, z, k, m, n = fin_forces(vc, math.radians(5), 0.0, 1.0, 1.0, 0, 0, 0, 0, 0)
+    assert z < 0 and m < 0 and x < 0  # lift up at the tail, nose-down moment, drag aft
+    assert y == pytest.approx(0, abs=1e-12) and k == pytest.approx(0, abs=1e-12)
+    # lift slope at small angle: two fins, 0.5 rho S u^2 dCL alpha
+    small = math.radians(0.1)
+    z_small = fin_forces(vc, small, 0.0, 1.0, 1.0, 0, 0, 0, 0, 0)[2]
+    assert -z_small == pytest.approx(2 * 0.5 * vc.rho * vc.fin_area * vc.fin_lift_slope * small, rel=2e-3)
+
+
+def test_no_fin_lift_beyond_stall(tethys):
+    vc = tethys.coefficients
+    beyond = fin_forces(vc, math.radians(31), 0.0, 1.0, 1.0, 0, 0, 0, 0, 0)
+    drag_only = 4 * 0.5 * vc.rho * vc.fin_area * vc.fin_min_drag
+    assert beyond[2] == pytest.approx(0.0, abs=1e-9)  # no lift; drag acts along the flow, here along x
+    assert beyond[0] == pytest.approx(-drag_only)
+
+
+def test_fin_forces_damp_pitch_rate(tethys):
+    vc = tethys.coefficients
+    # pitching nose up (q > 0) moves the tail down: the fins push it back up, a nose-down moment
+    assert fin_forces(vc, 0.0, 0.0, 1.0, 1.0, 0, 0, 0, 0.1, 0)[4] < 0
+
+
+def test_lift_slope_scale_scales_lift(tethys):
+    vc = tethys.coefficients
+    base = fin_forces(vc, math.radians(0.5), 0.0, 1.0, 1.0, 0, 0, 0, 0, 0)[2]
+    doubled = fin_forces(vc, math.radians(0.5), 0.0, 2.0, 1.0, 0, 0, 0, 0, 0)[2]
+    assert doubled / base == pytest.approx(2.0, rel=0.01)
+
+
+def test_forces_vanish_at_rest(tethys):
+    vc = tethys.coefficients
+    w, b = weight_and_buoyancy(vc, 0.0, 0.0)
+    tau = generalized_forces(vc, np.zeros(12), 0.0, 0.0, 0.0, 0.0, 0.0, w, b, 1.0, 1.0)
+    assert np.allclose(tau, 0.0, atol=1e-9)  # W - B is zero to round-off only
+
+
+def test_actual_elevator_offset_lag_and_backlash():
+    dt = 0.1
+    t = np.arange(0, 40, dt)
+    logged = np.radians(5) * np.sin(2 * np.pi * t / 10)
+    offset = actual_elevator(logged, dt, 0.02, 0.0, 0.0)
+    np.testing.assert_allclose(offset - logged, 0.02)
+    lagged = actual_elevator(logged, dt, 0.0, 0.0, 0.75)
+    np.testing.assert_allclose(lagged[20:], np.interp(t[20:] - 0.75, t, logged), atol=1e-12)
+    width = np.radians(2)
+    played = actual_elevator(logged, dt, 0.0, width, 0.0)
+    assert np.all(np.abs(played - logged) <= width / 2 + 1e-12)
+    # once the play is taken up the output trails the input by half the width in the direction of
+    # motion: check where the input crosses zero, long after each reversal
+    slope = np.gradient(logged)
+    crossings = np.flatnonzero(np.diff(np.sign(logged)) != 0)[1:]
+    for i in crossings:
+        assert (logged - played)[i] == pytest.approx(np.sign(slope[i]) * width / 2, abs=1e-9)
+    assert len(crossings) >= 6
