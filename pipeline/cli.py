@@ -74,6 +74,28 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _positive(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text} is not a positive number")
+    return value
+
+
+def _cmd_ingest(args: argparse.Namespace) -> int:
+    from pipeline.archive import ingest_logs
+
+    outcomes = ingest_logs(args.logs, args.out, vehicle=args.vehicle, grid_s=args.grid, max_gap_s=args.max_gap,
+                           faults_csv=args.faults)
+    for outcome in outcomes:
+        if outcome.ok:
+            print(f"{outcome.mission_id}: {outcome.outputs[0]} {outcome.outputs[1]}")
+        else:
+            print(f"lrauv-fdd: error: {outcome.error}", file=sys.stderr)
+    failed = sum(not o.ok for o in outcomes)
+    print(f"ingested {len(outcomes) - failed} of {len(outcomes)} logs into {args.out}")
+    return 2 if failed else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="lrauv-fdd", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"%(prog)s {_package_version()}")
@@ -96,6 +118,16 @@ def build_parser() -> argparse.ArgumentParser:
                      help="a model extension, e.g. elevator_offset=1.5 (deg); repeatable")
     sim.add_argument("--out", type=Path, help="write the trajectory (.csv or .parquet)")
     sim.set_defaults(handler=_cmd_simulate)
+
+    ingest = commands.add_parser("ingest", help="LRAUV logs (.nc4 or unserialize CSV) to Parquet state/control tables")
+    ingest.add_argument("logs", nargs="+", type=Path, metavar="LOG")
+    ingest.add_argument("--out", type=Path, required=True, help="output folder")
+    ingest.add_argument("--vehicle", help="vehicle name for logs whose path and attributes name none")
+    ingest.add_argument("--faults", type=Path, help="fault catalogue CSV (mission,start,end,kind,note)")
+    ingest.add_argument("--grid", type=_positive, default=0.4, help="grid step [s] (default 0.4)")
+    ingest.add_argument("--max-gap", type=_positive, default=5.0,
+                        help="longest gap interpolated across [s] (default 5); longer gaps are invalid")
+    ingest.set_defaults(handler=_cmd_ingest)
 
     demo = commands.add_parser("demo", help="the main job: a demonstration of the model and simulator")
     demo.add_argument("--vehicle", type=Path, default=default_vehicle_path(), help="vehicle YAML")

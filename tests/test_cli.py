@@ -1,3 +1,4 @@
+from pathlib import Path
 import subprocess
 import sys
 
@@ -47,3 +48,20 @@ def test_errors_are_one_line_with_exit_2(args, message):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0] and "Traceback" not in proc.stderr
+
+
+def test_ingest_real_csvs_and_a_bad_file(tmp_path):
+    data = Path(__file__).parent / "data" / "lrauv-app-csv" / "testYoYoCircle"
+    bad = tmp_path / "202108110000_202108110010.csv"
+    bad.write_text("not a log\n")
+    logs = sorted(data.glob("*.csv")) + [bad]
+    out = tmp_path / "tables"
+    proc = subprocess.run([sys.executable, "-m", "pipeline.cli", "ingest", *map(str, logs), "--out", str(out),
+                           "--vehicle", "gazebo"], capture_output=True, text=True)
+    assert proc.returncode == 2
+    errors = proc.stderr.strip().splitlines()
+    assert len(errors) == 1 and str(bad) in errors[0]
+    assert "ingested 2 of 3 logs" in proc.stdout
+    written = sorted(p.name for p in out.iterdir())
+    assert written == ["gazebo_202108110022_202108110032.control.parquet", "gazebo_202108110022_202108110032.state.parquet",
+                       "gazebo_202108110104_202108110113.control.parquet", "gazebo_202108110104_202108110113.state.parquet"]
