@@ -96,6 +96,40 @@ def _cmd_ingest(args: argparse.Namespace) -> int:
     return 2 if failed else 0
 
 
+def _cmd_diagnose(args: argparse.Namespace) -> int:
+    from pipeline.archive import build_tables, load_fault_catalogue, read_log, read_syslog, syslog_for
+    from pipeline.calibrate import load_calibration_settings
+    from pipeline.diagnose import diagnose_mission, write_calibrated_model
+    from pipeline.diagnose.report import write_json, write_report
+
+    vehicle = load_vehicle_config(args.vehicle)
+    settings = load_calibration_settings(args.settings)
+    faults = load_fault_catalogue(args.faults) if args.faults else []
+    results, failed = [], 0
+    for path in args.logs:
+        try:
+            syslog = syslog_for(path)
+            tables = build_tables(read_log(path), faults=faults,
+                                  syslog_labels=read_syslog(syslog) if syslog else None)
+            diagnosis = diagnose_mission(tables, vehicle, settings)
+        except LrauvFddError as exc:
+            print(f"lrauv-fdd: error: {exc}", file=sys.stderr)
+            failed += 1
+            continue
+        summary = diagnosis.as_json()
+        results.append(summary)
+        named = ", ".join(f"{c['name']} {c['estimate']:.3g} {c['unit']}" for c in summary["causes"]) or "nothing beyond noise"
+        held = summary["heldout"]
+        print(f"{summary['mission']}: {summary['windows_used']} windows; causes: {named}; held-out pitch RMSE "
+              f"{held['pitch_rmse_deg_before']:.2f} -> {held['pitch_rmse_deg_after']:.2f} deg")
+        if args.report:
+            write_report(diagnosis, args.report)
+            write_calibrated_model(diagnosis, args.report, code_version=_package_version())
+    if args.json:
+        write_json(results, args.json)
+    return 2 if failed else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="lrauv-fdd", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"%(prog)s {_package_version()}")
@@ -128,6 +162,15 @@ def build_parser() -> argparse.ArgumentParser:
     ingest.add_argument("--max-gap", type=_positive, default=5.0,
                         help="longest gap interpolated across [s] (default 5); longer gaps are invalid")
     ingest.set_defaults(handler=_cmd_ingest)
+
+    diag = commands.add_parser("diagnose", help="calibrate and diagnose mission logs: what the model gets wrong, and why")
+    diag.add_argument("logs", nargs="+", type=Path, metavar="LOG")
+    diag.add_argument("--vehicle", type=Path, default=default_vehicle_path(), help="vehicle YAML")
+    diag.add_argument("--faults", type=Path, help="fault catalogue CSV; catalogued faults are not calibrated on")
+    diag.add_argument("--settings", type=Path, help="calibration settings YAML (default configs/calibration.yaml)")
+    diag.add_argument("--json", type=Path, help="write one JSON object per log (a list) to this file")
+    diag.add_argument("--report", type=Path, help="folder for the Markdown report, figures and calibrated model")
+    diag.set_defaults(handler=_cmd_diagnose)
 
     demo = commands.add_parser("demo", help="the main job: a demonstration of the model and simulator")
     demo.add_argument("--vehicle", type=Path, default=default_vehicle_path(), help="vehicle YAML")

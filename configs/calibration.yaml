@@ -1,0 +1,54 @@
+# Settings of the per-mission calibration and diagnosis (pipeline/calibrate.py, pipeline/diagnose/).
+windows:
+  length_s: 240.0          # multiple-shooting window, as the reference
+  min_length_s: 60.0       # short logs: the window is halved (down to this) until min_windows fit
+  min_windows: 4           # fewer fitted windows than this and no cause is named (no cross-validation)
+  burn_in_s: 20.0          # first seconds of each window left out of the cost: the unmeasured heave velocity settles
+  min_depth_m: 2.0         # shallower is "at the surface"
+  min_speed_m_s: 0.3       # slower and the fin model (and the vehicle) do not fly
+  max_abs_pitch_deg: 60.0
+  heldout_every: 4         # every 4th usable window is held out of fitting and selection, for the gain
+  max_fit_windows: 60      # at most this many windows (evenly spread) enter the fits, for speed
+
+noise_floor:               # lower bounds on the estimated measurement noise used as residual weights
+  pitch_deg: 0.05
+  depth_rate_m_s: 0.005
+
+fit:
+  loss: soft_l1
+  f_scale: 3.0             # in noise units
+  starts: 3                # starting points strictly inside the bounds
+  max_nfev: 40
+  jacobian_step:           # forward-difference step of each extension, in its own unit
+    elevator_offset: 0.02
+    elevator_backlash: 0.05
+    elevator_lag: 0.05
+    buoyancy_offset: 0.01
+    cg_x_offset: 0.00005
+    pitch_damping_scale: 0.02
+    lift_slope_scale: 0.01
+
+bounds:                    # in each extension's unit
+  elevator_offset: [-5.0, 5.0]
+  elevator_backlash: [0.0, 4.0]
+  elevator_lag: [0.0, 3.0]
+  buoyancy_offset: [-2.0, 2.0]
+  cg_x_offset: [-0.01, 0.01]
+  pitch_damping_scale: [0.2, 4.0]
+  lift_slope_scale: [0.2, 4.0]
+
+selection:
+  min_t: 3.0               # across-window t statistic of the cross-validated error reduction
+  min_relative_gain: 0.05  # and at least this fraction of the current cross-validated error
+  refit_top: 3             # candidates refitted nonlinearly per round (ranked by a linearised score)
+  equivalence_correlation: 0.9
+  equivalence_gain_fraction: 0.8   # a swap that keeps this much of the gain is not told apart
+
+separating_data:           # what would tell two causes apart, for the report
+  cg_x_offset+elevator_offset: "speed variation: the elevator moment grows with u^2, the x_G moment does not"
+  buoyancy_offset+cg_x_offset: "depth rate and battery moves: buoyancy changes the heave velocity, x_G does not"
+  elevator_offset+lift_slope_scale: "elevator excursions of both signs around zero"
+  buoyancy_offset+elevator_offset: "depth rate and speed variation"
+  elevator_lag+pitch_damping_scale: "fast elevator reversals: a lag peaks the residual-elevator cross-correlation off zero lag"
+  elevator_backlash+elevator_lag: "elevator reversals at different rates: backlash depends on direction, lag on rate"
+  elevator_backlash+elevator_offset: "elevator moving in both directions: backlash flips sign with the direction"

@@ -1,0 +1,365 @@
+"""Per-mission calibration: output-error fits of named model extensions over many windows at once.
+
+The reference tuned an elevator offset by grid search over a few hand-picked 240 s windows (§2.3,
+Appendix C). Here the windows of normal flight are chosen automatically, every window is simulated from
+the measured state at its start (multiple shooting, u, p and φ forced from the log as in §3.2), and the
+extensions are fitted by bounded nonlinear least squares on pitch and depth rate together, each weighted by
+its measurement noise. The Jacobian comes from one batched simulation of all perturbed parameter sets.
+
+The heave velocity w is not measured: each window starts from w = (ż + u sin θ) / (cos θ cos φ), the
+kinematic estimate from the measured depth rate, and its first ``burn_in_s`` seconds are left out of the
+cost while any error in that estimate decays.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+import yaml
+from scipy.optimize import least_squares
+
+from pipeline.archive.tables import MissionTables
+from pipeline.errors import ConfigError, LrauvFddError
+from pipeline.simulate import DEFAULT_FORCED_STATES, ControlSeries, run_segments
+from pipeline.vehicle.config import VehicleConfig
+from pipeline.vehicle.extensions import CATALOGUE, NEUTRAL, ModelExtensions
+from pipeline.vehicle.model import STATE_INDEX, STATE_NAMES, axial_drag_thrust
+
+EXTENSION_NAMES: tuple[str, ...] = tuple(spec.name for spec in CATALOGUE)
+U, V, W, P, Q, R, Z, PHI, THETA, PSI = (STATE_INDEX[k] for k in ("u", "v", "w", "p", "q", "r", "z", "phi",
+                                                                  "theta", "psi"))
+
+
+class CalibrationError(LrauvFddError):
+    """A mission cannot be calibrated (no usable windows, inconsistent tables)."""
+
+
+@dataclass(frozen=True)
+class CalibrationSettings:
+    """The contents of ``configs/calibration.yaml`` (see that file for each meaning and unit)."""
+
+    windows: Mapping[str, float]
+    noise_floor: Mapping[str, float]
+    fit: Mapping[str, Any]
+    bounds: Mapping[str, tuple[float, float]]
+    selection: Mapping[str, float]
+    separating_data: Mapping[str, str] = field(default_factory=dict)
+
+    def bound(self, name: str) -> tuple[float, float]:
+        return self.bounds[name]
+
+
+def default_settings_path() -> Path:
+    return Path(__file__).resolve().parents[1] / "configs" / "calibration.yaml"
+
+
+def load_calibration_settings(path: str | Path | None = None) -> CalibrationSettings:
+    """Read the calibration settings; a missing section or bound is a one-line `ConfigError`."""
+    path = Path(path) if path is not None else default_settings_path()
+    try:
+        data = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise ConfigError(path, f"cannot read calibration settings ({exc})") from None
+    if not isinstance(data, dict):
+        raise ConfigError(path, "expected a mapping at the top level")
+    for section in ("windows", "noise_floor", "fit", "bounds", "selection"):
+        if not isinstance(data.get(section), dict):
+            raise ConfigError(path, f"{section}: missing section")
+    bounds = {}
+    for name in EXTENSION_NAMES:
+        pair = data["bounds"].get(name)
+        if not (isinstance(pair, list) and len(pair) == 2 and pair[0] < pair[1]):
+            raise ConfigError(path, f"bounds.{name}: expected [low, high] with low < high")
+        bounds[name] = (float(pair[0]), float(pair[1]))
+        if name not in data["fit"].get("jacobian_step", {}):
+            raise ConfigError(path, f"fit.jacobian_step.{name}: missing")
+    return CalibrationSettings(data["windows"], data["noise_floor"], data["fit"], bounds, data["selection"],
+                               data.get("separating_data") or {})
+
+
+def kinematic_depth_rate(states: np.ndarray) -> np.ndarray:
+    """ż [m/s, positive down] of states (…, 12): −u sin θ + v cos θ sin φ + w cos θ cos φ."""
+    u, v, w = states[..., U], states[..., V], states[..., W]
+    phi, theta = states[..., PHI], states[..., THETA]
+    return -u * np.sin(theta) + v * np.cos(theta) * np.sin(phi) + w * np.cos(theta) * np.cos(phi)
+
+
+def _noise_sd(values: np.ndarray, floor: float) -> float:
+    """Measurement noise s.d. from second differences (a smooth signal's are ~0): sd(Δ²x)/√6."""
+    second = np.diff(values[np.isfinite(values)], 2)
+    if second.size < 10:
+        return floor
+    mad = np.median(np.abs(second - np.median(second))) / 0.6745
+    return max(float(mad / math.sqrt(6.0)), floor)
+
+
+@dataclass(frozen=True)
+class MissionData:
+    """One mission as the calibration sees it, on the tables' uniform grid.
+
+    Attributes
+    ----------
+    measured : ndarray, shape (N, 12)
+        Measured states (Eq. 2.9 order, SI); v, x, y are 0, w is the kinematic estimate, unlogged angles
+        and rates are 0 (level roll, no heading).
+    depth_rate : ndarray, shape (N,)
+        Observed depth rate [m/s].
+    usable : ndarray of bool
+        Valid samples of normal flight: no gap, no catalogued fault, below the surface, flying speed.
+    noise_pitch, noise_depth_rate : float
+        Measurement noise estimates [rad], [m/s] used as residual weights.
+    """
+
+    mission: str
+    time: np.ndarray
+    controls: ControlSeries
+    measured: np.ndarray
+    depth_rate: np.ndarray
+    usable: np.ndarray
+    fault: np.ndarray
+    noise_pitch: float
+    noise_depth_rate: float
+    exclusions: Mapping[str, int]
+
+
+def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: CalibrationSettings) -> MissionData:
+    """Turn a mission's state and control tables into simulator inputs and measured states.
+
+    Thrust is the hull drag at the measured speed, the reference's propulsion model; the propeller torque
+    acts while the propeller turns; the buoyancy engine enters relative to its median setting (a constant
+    departure from neutral is the ``buoyancy_offset`` extension).
+    """
+    state, control = tables.state, tables.control
+    mission = str(tables.metadata.get("mission_id", "mission"))
+    n = len(state)
+    if n < 3 or len(control) != n:
+        raise CalibrationError(mission, "state and control tables must share one grid of ≥ 3 samples")
+    time = state["time"].to_numpy(float)
+    dt = float(np.median(np.diff(time)))
+    column = lambda frame, name: (frame[name].to_numpy(float) if name in frame else np.full(n, np.nan))  # noqa: E731
+    fill = lambda values: np.where(np.isfinite(values), values, 0.0)  # noqa: E731
+    measured = np.zeros((n, len(STATE_NAMES)))
+    for name in ("u", "p", "q", "r", "z", "phi", "theta", "psi"):
+        measured[:, STATE_INDEX[name]] = fill(column(state, name))
+    depth_rate = column(state, "depth_rate")
+    cos_term = np.cos(measured[:, THETA]) * np.cos(measured[:, PHI])
+    measured[:, W] = fill((depth_rate + measured[:, U] * np.sin(measured[:, THETA])) / cos_term)
+
+    vc = vehicle.coefficients
+    propeller = fill(column(control, "propeller_rate"))
+    buoyancy = column(control, "buoyancy_volume")
+    buoyancy = fill(buoyancy - np.nanmedian(buoyancy)) if np.isfinite(buoyancy).any() else np.zeros(n)
+    controls = ControlSeries(dt, fill(column(control, "elevator")), fill(column(control, "rudder")),
+                             np.asarray(axial_drag_thrust(vc, measured[:, U]), float),
+                             np.where(np.abs(propeller) > 0, vc.propeller_torque, 0.0),
+                             fill(column(control, "mass_position")), buoyancy)
+
+    win = settings.windows
+    valid = state["valid"].to_numpy(bool) & control["valid"].to_numpy(bool) & np.isfinite(depth_rate)
+    fault = state["fault"].to_numpy(bool) if "fault" in state else np.zeros(n, bool)
+    shallow = measured[:, Z] < win["min_depth_m"]
+    slow = measured[:, U] < win["min_speed_m_s"]
+    steep = np.abs(np.degrees(measured[:, THETA])) > win["max_abs_pitch_deg"]
+    usable = valid & ~fault & ~shallow & ~slow & ~steep
+    exclusions = {"gap or invalid": int((~valid).sum()), "catalogued fault": int(fault.sum()),
+                  "at the surface": int(shallow.sum()), "too slow": int(slow.sum()),
+                  "pitch beyond limit": int(steep.sum())}
+    floor = settings.noise_floor
+    theta_obs = np.where(valid, column(state, "theta"), np.nan)
+    return MissionData(mission, time, controls, measured, depth_rate, usable, fault,
+                       _noise_sd(theta_obs, math.radians(floor["pitch_deg"])),
+                       _noise_sd(np.where(valid, depth_rate, np.nan), floor["depth_rate_m_s"]), exclusions)
+
+
+@dataclass(frozen=True)
+class WindowSelection:
+    """Windows of normal flight: where they start, which are held out, and why others were not used."""
+
+    length: int
+    fit_starts: np.ndarray
+    heldout_starts: np.ndarray
+    rejected: Mapping[str, int]
+
+    @property
+    def used(self) -> int:
+        return int(self.fit_starts.size + self.heldout_starts.size)
+
+
+def _usable_runs(usable: np.ndarray) -> list[tuple[int, int]]:
+    """(start, end) of every maximal run of usable samples."""
+    edges = np.diff(np.concatenate(([0], usable.astype(np.int8), [0])))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
+
+
+def select_windows(data: MissionData, settings: CalibrationSettings) -> WindowSelection:
+    """Windows of ``length_s``, or shorter for a short log: the length is halved, down to
+    ``min_length_s``, until at least ``min_windows`` windows can be fitted (see `tile_windows`)."""
+    win = settings.windows
+    length_s = float(win["length_s"])
+    while True:
+        selection = tile_windows(data, settings, length_s)
+        if selection.fit_starts.size >= win["min_windows"] or length_s / 2 < win["min_length_s"]:
+            break
+        length_s /= 2
+    if selection.fit_starts.size == 0:
+        raise CalibrationError(data.mission, "no window of normal flight to calibrate on: "
+                                             f"samples excluded {dict(data.exclusions)}")
+    return selection
+
+
+def tile_windows(data: MissionData, settings: CalibrationSettings, length_s: float) -> WindowSelection:
+    """Tile every run of usable samples with consecutive windows of ``length_s`` [s].
+
+    A window never spans a gap, a catalogued fault, the surface or slow or steep flight, since runs end
+    there; a run shorter than one window is rejected, under the reason that ended it. Every
+    ``heldout_every``-th window is held out (interleaved, so that held-out windows span the same speeds
+    and manoeuvres as the fitted ones; with fewer windows than that, the last one is held out); at most
+    ``max_fit_windows`` evenly spread windows are fitted.
+    """
+    win = settings.windows
+    length = int(round(length_s / data.controls.dt))
+    starts: list[int] = []
+    rejected: dict[str, int] = {}
+    for run_start, run_end in _usable_runs(data.usable):
+        count = (run_end - run_start) // length
+        starts.extend(run_start + length * np.arange(count))
+        if count == 0:
+            reason = "run of normal flight shorter than a window"
+            rejected[reason] = rejected.get(reason, 0) + 1
+    usable_starts = np.asarray(starts, dtype=np.int64)
+    every = int(win["heldout_every"])
+    held = (np.arange(usable_starts.size) % every) == every - 1
+    if not held.any() and usable_starts.size >= 2:
+        held[-1] = True
+    fit_starts, heldout_starts = usable_starts[~held], usable_starts[held]
+    cap = int(win["max_fit_windows"])
+    if fit_starts.size > cap:
+        fit_starts = fit_starts[np.linspace(0, fit_starts.size - 1, cap).round().astype(int)]
+    return WindowSelection(length, fit_starts, heldout_starts, rejected)
+
+
+def extensions_from(names: Sequence[str], values: Sequence[float], base: ModelExtensions = NEUTRAL) -> ModelExtensions:
+    """``base`` with the named extensions set to ``values``."""
+    changes = dict(zip(names, (float(v) for v in values)))
+    return ModelExtensions(**{**base.as_dict(), **changes})
+
+
+class WindowProblem:
+    """Residuals of a set of windows as a function of some named extensions.
+
+    Residual vector: for every window, after its burn-in, (simulated − observed) pitch over the pitch
+    noise, then (simulated − observed) depth rate over the depth-rate noise. Rows of window k are
+    ``rows[k]``.
+    """
+
+    def __init__(self, vehicle: VehicleConfig, data: MissionData, starts: np.ndarray, length: int,
+                 names: Sequence[str], settings: CalibrationSettings, base: ModelExtensions = NEUTRAL) -> None:
+        self.vehicle, self.data, self.settings, self.base = vehicle, data, settings, base
+        self.names = tuple(names)
+        self.starts = np.asarray(starts, dtype=np.int64)
+        self.length = int(length)
+        burn = int(round(settings.windows["burn_in_s"] / data.controls.dt))
+        self.scored = np.arange(burn, self.length)
+        index = (self.starts[:, None] + self.scored[None, :])
+        self.obs_pitch = data.measured[index, THETA]
+        self.obs_depth_rate = data.depth_rate[index]
+        self.steps = np.array([settings.fit["jacobian_step"][n] for n in self.names], dtype=float)
+        self.lower = np.array([settings.bound(n)[0] for n in self.names], dtype=float)
+        self.upper = np.array([settings.bound(n)[1] for n in self.names], dtype=float)
+        per_window = 2 * self.scored.size
+        self.rows = [slice(k * per_window, (k + 1) * per_window) for k in range(self.starts.size)]
+        self._cache: dict[bytes, tuple[np.ndarray, np.ndarray | None]] = {}
+
+    @property
+    def windows(self) -> int:
+        return int(self.starts.size)
+
+    def simulate(self, parameter_sets: np.ndarray) -> np.ndarray:
+        """States of every window for each row of ``parameter_sets``: shape (P, windows, length, 12)."""
+        sets = [extensions_from(self.names, row, self.base) for row in np.atleast_2d(parameter_sets)]
+        p, w = len(sets), self.windows
+        x0 = np.tile(self.data.measured[self.starts], (p, 1))
+        out = run_segments(self.vehicle, self.data.controls, sets, x0, np.tile(self.starts, p),
+                           np.full(p * w, self.length), np.repeat(np.arange(p), w), measured=self.data.measured,
+                           forced_states=DEFAULT_FORCED_STATES)
+        return out.reshape(p, w, self.length, len(STATE_NAMES))
+
+    def residuals_of(self, states: np.ndarray) -> np.ndarray:
+        """Residual vectors, shape (P, rows), of simulated window states (P, windows, length, 12)."""
+        scored = states[:, :, self.scored, :]
+        pitch = (scored[..., THETA] - self.obs_pitch) / self.data.noise_pitch
+        depth_rate = (kinematic_depth_rate(scored) - self.obs_depth_rate) / self.data.noise_depth_rate
+        both = np.concatenate([pitch, depth_rate], axis=2)  # (P, windows, 2 * scored)
+        return np.nan_to_num(both.reshape(both.shape[0], -1), nan=1e6, posinf=1e6, neginf=-1e6)
+
+    def residual_and_jacobian(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Residuals at ``values`` and their forward-difference Jacobian from one batched simulation."""
+        values = np.asarray(values, dtype=float)
+        key = values.tobytes()
+        cached = self._cache.get(key)
+        if cached is not None and cached[1] is not None:
+            return cached  # type: ignore[return-value]
+        steps = np.where(values + self.steps > self.upper, -self.steps, self.steps)
+        sets = np.vstack([values, values + np.diag(steps)]) if values.size else values[None, :]
+        res = self.residuals_of(self.simulate(sets))
+        jac = ((res[1:] - res[0]) / steps[:, None]).T if values.size else np.zeros((res.shape[1], 0))
+        self._cache = {key: (res[0], jac)}
+        return res[0], jac
+
+    def residual(self, values: np.ndarray) -> np.ndarray:
+        values = np.asarray(values, dtype=float)
+        cached = self._cache.get(values.tobytes())
+        if cached is not None:
+            return cached[0]
+        res = self.residuals_of(self.simulate(values[None, :]))[0]
+        self._cache = {values.tobytes(): (res, None)}
+        return res
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """A fitted set of extensions."""
+
+    names: tuple[str, ...]
+    values: np.ndarray
+    cost: float
+    nfev: int
+    success: bool
+
+    def extensions(self, base: ModelExtensions = NEUTRAL) -> ModelExtensions:
+        return extensions_from(self.names, self.values, base)
+
+
+def _starts(problem: WindowProblem, initial: np.ndarray, count: int) -> list[np.ndarray]:
+    """``initial`` pulled strictly inside the bounds, then points a third of the way to each bound."""
+    span = problem.upper - problem.lower
+    inside = np.clip(initial, problem.lower + 0.01 * span, problem.upper - 0.01 * span)
+    starts = [inside]
+    for fraction in (1 / 3, -1 / 3)[: max(0, count - 1)]:
+        target = problem.upper if fraction > 0 else problem.lower
+        starts.append(inside + abs(fraction) * (target - inside))
+    return starts
+
+
+def fit(problem: WindowProblem, initial: Sequence[float] | None = None) -> FitResult:
+    """Bounded least squares over the problem's windows from a few starts strictly inside the bounds."""
+    if not problem.names:
+        res = problem.residual(np.zeros(0))
+        return FitResult((), np.zeros(0), float(0.5 * res @ res), 1, True)
+    neutral = np.array([getattr(NEUTRAL, n) for n in problem.names], dtype=float)
+    initial = neutral if initial is None else np.asarray(initial, dtype=float)
+    settings = problem.settings.fit
+    best: FitResult | None = None
+    for start in _starts(problem, initial, int(settings["starts"])):
+        result = least_squares(problem.residual, start, jac=lambda x: problem.residual_and_jacobian(x)[1],
+                               bounds=(problem.lower, problem.upper), x_scale="jac", loss=settings["loss"],
+                               f_scale=float(settings["f_scale"]), max_nfev=int(settings["max_nfev"]))
+        res = problem.residual(result.x)
+        candidate = FitResult(problem.names, result.x, float(0.5 * res @ res), int(result.nfev), bool(result.success))
+        if best is None or candidate.cost < best.cost:
+            best = candidate
+    assert best is not None
+    return best

@@ -1,0 +1,244 @@
+"""Name the cause: forward selection over the catalogue of model extensions, scored by blocked
+cross-validation, with window-level uncertainty and an identifiability check.
+
+Residuals of open-loop windows are strongly autocorrelated, so the sample is the *window*, not the
+sample: the score is the leave-one-window-out (LOWO) prediction error, a cause is kept only if the
+per-window error reductions are consistently positive (an across-window t statistic) and large enough,
+and the 95 % interval comes from the window jackknife. Refitting without each window is approximated by
+one Gauss–Newton step from the full fit, using the per-window Jacobians that the fit already has:
+
+    Δθ₋ₖ = −(H − Hₖ)⁻¹ (g − gₖ),   H = Σ JₖᵀJₖ,  g = Σ Jₖᵀrₖ,
+
+and the window's cross-validated residual is rₖ + Jₖ Δθ₋ₖ.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+from scipy import stats
+
+from pipeline.calibrate import CalibrationSettings, FitResult, MissionData, WindowProblem, fit
+from pipeline.vehicle.config import VehicleConfig
+from pipeline.vehicle.extensions import CATALOGUE, NEUTRAL
+
+UNITS = {spec.name: spec.unit for spec in CATALOGUE}
+
+
+@dataclass(frozen=True)
+class CrossValidation:
+    """LOWO scores of one fitted model: per-window squared errors (weighted, and pitch only [rad²])."""
+
+    window_error: np.ndarray
+    window_pitch_error: np.ndarray
+    replicates: np.ndarray  # (windows, parameters): the parameters refitted without each window
+    pitch_rows: int
+
+    @property
+    def total(self) -> float:
+        return float(self.window_error.sum())
+
+    @property
+    def pitch_rmse_deg(self) -> float:
+        return math.degrees(math.sqrt(self.window_pitch_error.sum() / self.pitch_rows))
+
+
+def _ridge_solve(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
+    scale = max(float(np.trace(matrix)) / max(matrix.shape[0], 1), 1e-300)
+    return np.linalg.solve(matrix + 1e-9 * scale * np.eye(matrix.shape[0]), vector)
+
+
+def cross_validate(problem: WindowProblem, values: np.ndarray, residual: np.ndarray,
+                   jacobian: np.ndarray) -> CrossValidation:
+    """Leave-one-window-out errors of the model fitted at ``values`` (see the module docstring)."""
+    k = values.size
+    half = problem.scored.size
+    hessian = jacobian.T @ jacobian
+    gradient = jacobian.T @ residual
+    errors, pitch_errors, replicates = [], [], []
+    for rows in problem.rows:
+        r_k, j_k = residual[rows], jacobian[rows]
+        if k:
+            step = -_ridge_solve(hessian - j_k.T @ j_k, gradient - j_k.T @ r_k)
+            predicted = r_k + j_k @ step
+        else:
+            step, predicted = np.zeros(0), r_k
+        errors.append(predicted @ predicted)
+        pitch = predicted[:half] * problem.data.noise_pitch
+        pitch_errors.append(pitch @ pitch)
+        replicates.append(values + step)
+    return CrossValidation(np.array(errors), np.array(pitch_errors), np.array(replicates).reshape(len(problem.rows), k),
+                           half * problem.windows)
+
+
+@dataclass(frozen=True)
+class ModelScore:
+    """A fitted set of causes with its LOWO score."""
+
+    fit: FitResult
+    cv: CrossValidation
+
+
+def score_fit(problem: WindowProblem, result: FitResult) -> ModelScore:
+    residual, jacobian = problem.residual_and_jacobian(result.values)
+    return ModelScore(result, cross_validate(problem, result.values, residual, jacobian))
+
+
+def jackknife_interval(replicates: np.ndarray, estimate: float, level: float = 0.95) -> tuple[float, float]:
+    """Window-jackknife interval around ``estimate`` from the leave-one-window-out replicates."""
+    w = replicates.size
+    se = math.sqrt((w - 1) / w * float(np.sum((replicates - replicates.mean()) ** 2)))
+    half = float(stats.t.ppf(0.5 + level / 2, df=max(w - 1, 1))) * se
+    return estimate - half, estimate + half
+
+
+@dataclass(frozen=True)
+class Cause:
+    name: str
+    estimate: float
+    unit: str
+    ci95: tuple[float, float]
+    cv_gain_pitch_rmse_deg: float
+    t_statistic: float
+
+
+@dataclass(frozen=True)
+class SelectionStep:
+    """One round of forward selection, for the report."""
+
+    candidate: str
+    cv_pitch_rmse_deg: float
+    t_statistic: float
+    relative_gain: float
+    accepted: bool
+
+
+@dataclass(frozen=True)
+class Selection:
+    causes: tuple[Cause, ...]
+    final: ModelScore
+    baseline: ModelScore
+    steps: tuple[SelectionStep, ...]
+    equivalence_classes: tuple[tuple[str, ...], ...] = ()
+    separating_advice: dict[str, str] = field(default_factory=dict)
+    correlations: dict[str, float] = field(default_factory=dict)
+
+
+def _improvement(before: CrossValidation, after: CrossValidation) -> tuple[float, float]:
+    """(across-window t statistic, relative reduction) of the LOWO error."""
+    d = before.window_error - after.window_error
+    sd = float(d.std(ddof=1)) if d.size > 1 else 0.0
+    t = float(d.mean() / (sd / math.sqrt(d.size))) if sd > 0 else (math.inf if d.mean() > 0 else 0.0)
+    return t, float(d.sum() / before.total) if before.total > 0 else 0.0
+
+
+def _linearised_rank(problem_all: WindowProblem, current: FitResult, candidates: Sequence[str]) -> list[str]:
+    """Candidates ranked by the LOWO error of a one-step Gauss–Newton fit that adds each of them."""
+    point = np.array([dict(zip(current.names, current.values)).get(n, getattr(NEUTRAL, n))
+                      for n in problem_all.names])
+    residual, jacobian = problem_all.residual_and_jacobian(point)
+    columns = {n: i for i, n in enumerate(problem_all.names)}
+    scores = {}
+    for candidate in candidates:
+        idx = [columns[n] for n in current.names] + [columns[candidate]]
+        j = jacobian[:, idx]
+        step = -_ridge_solve(j.T @ j, j.T @ residual)
+        moved = residual + j @ step
+        scores[candidate] = cross_validate(problem_all, point[idx] + step, moved, j).total
+    return sorted(candidates, key=scores.__getitem__)
+
+
+def _problem(vehicle: VehicleConfig, data: MissionData, starts: np.ndarray, length: int, names: Sequence[str],
+             settings: CalibrationSettings) -> WindowProblem:
+    return WindowProblem(vehicle, data, starts, length, names, settings)
+
+
+def _refit(vehicle, data, starts, length, settings, current: FitResult, candidate: str) -> ModelScore:
+    names = current.names + (candidate,)
+    problem = _problem(vehicle, data, starts, length, names, settings)
+    initial = np.append(current.values, getattr(NEUTRAL, candidate))
+    return score_fit(problem, fit(problem, initial))
+
+
+def _parameter_correlation(jacobian: np.ndarray) -> np.ndarray:
+    cov = np.linalg.pinv(jacobian.T @ jacobian)
+    sd = np.sqrt(np.clip(np.diag(cov), 1e-300, None))
+    return cov / np.outer(sd, sd)
+
+
+def forward_selection(vehicle: VehicleConfig, data: MissionData, starts: np.ndarray, length: int,
+                      settings: CalibrationSettings) -> Selection:
+    """Greedy forward selection over the catalogue on the given windows (see the module docstring)."""
+    sel = settings.selection
+    all_names = tuple(spec.name for spec in CATALOGUE)
+    problem_all = _problem(vehicle, data, starts, length, all_names, settings)
+    baseline_problem = _problem(vehicle, data, starts, length, (), settings)
+    current = score_fit(baseline_problem, fit(baseline_problem))
+    baseline = current
+    steps: list[SelectionStep] = []
+    gains: dict[str, tuple[float, float]] = {}
+    # Without enough windows there is no cross-validation, and nothing is named.
+    while problem_all.windows >= settings.windows["min_windows"]:
+        candidates = [n for n in all_names if n not in current.fit.names]
+        if not candidates:
+            break
+        ranked = _linearised_rank(problem_all, current.fit, candidates)[: int(sel["refit_top"])]
+        scored = [_refit(vehicle, data, starts, length, settings, current.fit, c) for c in ranked]
+        best_index = int(np.argmin([s.cv.total for s in scored]))
+        best, name = scored[best_index], ranked[best_index]
+        t, relative = _improvement(current.cv, best.cv)
+        accepted = t >= sel["min_t"] and relative >= sel["min_relative_gain"]
+        steps.append(SelectionStep(name, best.cv.pitch_rmse_deg, t, relative, accepted))
+        if not accepted:
+            break
+        gains[name] = (current.cv.pitch_rmse_deg - best.cv.pitch_rmse_deg, t)
+        current = best
+
+    causes = []
+    for i, name in enumerate(current.fit.names):
+        estimate = float(current.fit.values[i])
+        interval = jackknife_interval(current.cv.replicates[:, i], estimate)
+        causes.append(Cause(name, estimate, UNITS[name], interval, gains[name][0], gains[name][1]))
+    classes, advice, correlations = _equivalences(vehicle, data, starts, length, settings, current, baseline)
+    return Selection(tuple(causes), current, baseline, tuple(steps), classes, advice, correlations)
+
+
+def _equivalences(vehicle, data, starts, length, settings, final: ModelScore, baseline: ModelScore):
+    """Causes that this mission's data cannot tell apart from a selected one.
+
+    A pair is an equivalence class when their parameters correlate strongly in the joint Jacobian *and*
+    swapping the selected cause for the other keeps most of its cross-validated gain.
+    """
+    sel = settings.selection
+    classes: list[tuple[str, ...]] = []
+    advice: dict[str, str] = {}
+    correlations: dict[str, float] = {}
+    if not final.fit.names:
+        return (), advice, correlations
+    all_names = tuple(spec.name for spec in CATALOGUE)
+    others = [n for n in all_names if n not in final.fit.names]
+    joint_names = final.fit.names + tuple(others)
+    joint = _problem(vehicle, data, starts, length, joint_names, settings)
+    point = np.concatenate([final.fit.values, [getattr(NEUTRAL, n) for n in others]])
+    _, jacobian = joint.residual_and_jacobian(point)
+    corr = _parameter_correlation(jacobian)
+    for i, selected in enumerate(final.fit.names):
+        members = [selected]
+        for j, other in enumerate(others, start=len(final.fit.names)):
+            rho = float(corr[i, j])
+            correlations[f"{selected}+{other}"] = rho
+            if abs(rho) < sel["equivalence_correlation"]:
+                continue
+            rest = FitResult(tuple(n for n in final.fit.names if n != selected),
+                             np.delete(final.fit.values, i), 0.0, 0, True)
+            swapped = _refit(vehicle, data, starts, length, settings, rest, other)
+            kept = (baseline.cv.total - swapped.cv.total) / max(baseline.cv.total - final.cv.total, 1e-300)
+            if kept >= sel["equivalence_gain_fraction"]:
+                members.append(other)
+                key = "+".join(sorted((selected, other)))
+                advice[key] = settings.separating_data.get(key, "more varied manoeuvres")
+        if len(members) > 1:
+            classes.append(tuple(members))
+    return tuple(classes), advice, correlations
