@@ -83,33 +83,47 @@ assert tuple(s.name for s in CATALOGUE) == tuple(f.name for f in fields(ModelExt
 
 
 @kernel
+def delayed_sample(history: np.ndarray, k: int, shift: float) -> float:
+    """The signal ``shift`` samples before sample ``k``: linear interpolation between samples, held at the
+    first sample before the record starts. ``history`` is the whole record or a ring buffer holding at
+    least the last ``shift + 2`` samples (index modulo its length), so the same delay serves offline and
+    in a closed loop."""
+    source = k - shift
+    if source <= 0.0:
+        return history[0]
+    j = int(math.floor(source))
+    frac = source - j
+    n = history.shape[0]
+    if frac == 0.0:
+        return history[j % n]
+    return (1.0 - frac) * history[j % n] + frac * history[(j + 1) % n]
+
+
+@kernel
+def play_step(position: float, driver: float, half_width: float) -> float:
+    """One step of a play (backlash) operator: the output moves only once the driver has taken up the
+    play of ``half_width`` on either side of it."""
+    if driver > position + half_width:
+        return driver - half_width
+    if driver < position - half_width:
+        return driver + half_width
+    return position
+
+
+@kernel
 def actual_elevator(logged: np.ndarray, dt: float, offset: float, backlash: float, lag: float) -> np.ndarray:
     """The elevator angle that acts on the water [rad] from the logged one [rad] on a uniform grid.
 
-    In the order the signal passes through the actuator: a pure delay of ``lag`` [s] (linear
-    interpolation between samples, held at the first sample before the record starts), then a play
-    (backlash) operator of full width ``backlash`` [rad] — the output moves only once the input has
-    taken up the play, so its offset depends on the direction of the last movement — then the constant
-    ``offset`` [rad]. The play starts centred on the first sample.
+    In the order the signal passes through the actuator: a pure delay of ``lag`` [s] (`delayed_sample`),
+    then a play (backlash) operator of full width ``backlash`` [rad] (`play_step`) — the output moves only
+    once the input has taken up the play, so its offset depends on the direction of the last movement —
+    then the constant ``offset`` [rad]. The play starts centred on the first sample.
     """
     n = logged.shape[0]
     out = np.empty(n)
     shift = lag / dt
-    half_width = 0.5 * backlash
-    position = 0.0
+    position = logged[0]
     for i in range(n):
-        source = i - shift
-        if source <= 0.0:
-            delayed = logged[0]
-        else:
-            j = int(math.floor(source))
-            frac = source - j
-            delayed = logged[j] if j + 1 >= n else (1.0 - frac) * logged[j] + frac * logged[j + 1]
-        if i == 0:
-            position = delayed
-        elif delayed > position + half_width:
-            position = delayed - half_width
-        elif delayed < position - half_width:
-            position = delayed + half_width
+        position = play_step(position, delayed_sample(logged, i, shift), 0.5 * backlash)
         out[i] = position + offset
     return out

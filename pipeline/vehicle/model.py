@@ -318,10 +318,11 @@ def state_derivative_into(vc: VehicleCoefficients, x: np.ndarray, delta_e: float
         out[6 + i] = eta_dot[i]
 
 
+@kernel
 def axial_drag_thrust(vc: VehicleCoefficients, speed: np.ndarray | float) -> np.ndarray | float:
     """Thrust [N] equal to the hull's axial drag at ``speed`` [m/s]: −X_u|u| · u|u|.
 
     The reference's propulsion model (LRAUV_Xprop.m): no thrust is logged, so the propeller is taken to
     balance the drag at the logged speed.
     """
-    return -vc.Xuu * np.asarray(speed) * np.abs(speed)
+    return -vc.Xuu * speed * np.abs(speed)
