@@ -3,12 +3,15 @@ windows:
   length_s: 240.0          # multiple-shooting window, as the reference
   min_length_s: 60.0       # short logs: the window is halved (down to this) until min_windows fit
   min_windows: 4           # fewer fitted windows than this and no cause is named (no cross-validation)
-  burn_in_s: 20.0          # first seconds of each window left out of the cost: the unmeasured heave velocity settles
+  burn_in_s: 8.0           # first seconds of each window left out of the cost (the free initial w and q do the rest)
   min_depth_m: 2.0         # shallower is "at the surface"
   min_speed_m_s: 0.3       # slower and the fin model (and the vehicle) do not fly
   max_abs_pitch_deg: 60.0
   heldout_every: 4         # every 4th usable window is held out of fitting and selection, for the gain
   max_fit_windows: 60      # at most this many windows (evenly spread) enter the fits, for speed
+
+inputs:
+  speed_smoothing_s: 10.0  # centred moving average of the logged speed before it is forced (it is noisy)
 
 noise_floor:               # lower bounds on the estimated measurement noise used as residual weights
   pitch_deg: 0.05
@@ -18,6 +21,8 @@ fit:
   loss: soft_l1
   f_scale: 3.0             # in noise units
   starts: 3                # starting points strictly inside the bounds
+  free_initial_states: [w, q]   # per window, by variable projection (w is not measured, q is differentiated)
+  initial_state_step: {w: 0.005, q: 0.002}   # [m/s], [rad/s] perturbations that find their directions
   max_nfev: 40
   jacobian_step:           # forward-difference step of each extension, in its own unit
     elevator_offset: 0.02
@@ -41,6 +46,11 @@ selection:
   min_t: 3.0               # across-window t statistic of the cross-validated error reduction
   min_relative_gain: 0.05  # and at least this fraction of the current cross-validated error
   refit_top: 3             # candidates refitted nonlinearly per round (ranked by a linearised score)
+  timing_resolution_s: 0.4 # logged controls are timed to within one log cycle: a uniform error of this
+                           # full width enters every interval through each estimate's sensitivity to a delay
+  model_form_fraction: 0.02  # s.d. of the model-form error common to all windows, as a fraction of the
+                           # estimate's departure from neutral: on synthesised missions the estimator's
+                           # simplifications (forced smoothed speed, 2.5 Hz controls) bias estimates by up to ~2 %
   equivalence_correlation: 0.9
   equivalence_gain_fraction: 0.8   # a swap that keeps this much of the gain is not told apart
 

@@ -1,4 +1,4 @@
-"""Benchmarks: ``python -m pipeline.bench simulate``.
+"""Benchmarks: ``python -m pipeline.bench simulate|ingest|diagnose``.
 
 Prints figures and ratios measured in one run; the last line is one JSON object so that runs can be
 compared. Timings are wall-clock on whatever core the process gets; nothing here is a pass/fail test.
@@ -8,9 +8,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
+import tempfile
 import time
+from typing import Any
 
 import numpy as np
 
@@ -36,12 +39,16 @@ def _partial_run_seconds(duration_s: float) -> tuple[float, int]:
     return time.perf_counter() - start, m.controls.n - 1
 
 
+def _child(*args: str, env: dict[str, str] | None = None) -> Any:
+    """Run ``python -m pipeline.bench <args>`` in a fresh process (its own peak memory); its last line."""
+    out = subprocess.run([sys.executable, "-m", "pipeline.bench", *args], capture_output=True, text=True, check=True,
+                         env=env)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
 def _plain_python_steps_per_s(duration_s: float) -> float:
     """Steps per second of the same equations run by the interpreter (numba disabled in a child)."""
-    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
-    out = subprocess.run([sys.executable, "-m", "pipeline.bench", "_plain", str(duration_s)], env=env,
-                         capture_output=True, text=True, check=True)
-    seconds, steps = json.loads(out.stdout.strip().splitlines()[-1])
+    seconds, steps = _child("_plain", str(duration_s), env=dict(os.environ, NUMBA_DISABLE_JIT="1"))
     return steps / seconds
 
 
@@ -77,15 +84,102 @@ def bench_simulate() -> dict[str, float]:
             "batch64_1h_s": round(batch64, 4)}
 
 
+def _peak_rss_bytes() -> int:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # Linux reports kilobytes
+
+
+def _synthesise(hours: float, out: str, effects: str) -> dict:
+    from pipeline.synth import EffectsRequest, MissionSpec, load_synth_settings, synthesise_mission
+
+    fixed = json.loads(effects)
+    spec = MissionSpec(load_vehicle_config(default_vehicle_path()), 1.7e9, hours * 3600.0, load_synth_settings(),
+                       EffectsRequest(fixed=fixed))
+    start = time.perf_counter()
+    mission = synthesise_mission(spec, out, np.random.default_rng(1))
+    return {"log": str(mission.log_path), "seconds": time.perf_counter() - start, "peak_rss": _peak_rss_bytes()}
+
+
+def _ingest(log: str, out: str) -> dict:
+    from pipeline.archive import build_tables, read_log, write_tables
+
+    start = time.perf_counter()
+    tables = build_tables(read_log(log))
+    write_tables(tables, out)
+    return {"seconds": time.perf_counter() - start, "peak_rss": _peak_rss_bytes(), "rows": len(tables.state)}
+
+
+def _read_only(log: str) -> dict:
+    """The floor under ingestion: every variable of the file loaded into memory with netCDF4, nothing else."""
+    import netCDF4
+
+    start = time.perf_counter()
+    with netCDF4.Dataset(log) as dataset:
+        groups = [dataset, *dataset.groups.values()]
+        samples = sum(var[:].size for group in groups for var in group.variables.values())
+    return {"seconds": time.perf_counter() - start, "peak_rss": _peak_rss_bytes(), "samples": samples}
+
+
+def bench_ingest(days: float = 21.0) -> dict[str, float]:
+    with tempfile.TemporaryDirectory() as tmp:
+        synth = _child("_synth", str(days * 24), tmp, "{}")
+        size = os.path.getsize(synth["log"])
+        print(f"synthesised a {days:g}-day mission (attitude 10 Hz, the rest 2.5 Hz): {size / 2**30:.2f} GiB .nc4 "
+              f"in {synth['seconds']:.1f} s")
+        read = _child("_read", synth["log"])
+        ingest = _child("_ingest", synth["log"], tmp)
+    gib = 2**30
+    print(f"baseline, netCDF4 load of every variable : {read['seconds']:.1f} s, peak RSS {read['peak_rss'] / gib:.2f} GiB "
+          f"({read['samples']:,} samples)")
+    print(f"ingest to Parquet state/control tables  : {ingest['seconds']:.1f} s (target < 60 s), peak RSS "
+          f"{ingest['peak_rss'] / gib:.2f} GiB (target < 3 GiB), {ingest['rows']:,} rows at 0.4 s")
+    print(f"ratio ingest / load : time {ingest['seconds'] / read['seconds']:.1f}x, memory "
+          f"{ingest['peak_rss'] / read['peak_rss']:.1f}x")
+    return {"ingest_s": round(ingest["seconds"], 2), "ingest_peak_rss_gib": round(ingest["peak_rss"] / gib, 3),
+            "read_s": round(read["seconds"], 2), "read_peak_rss_gib": round(read["peak_rss"] / gib, 3)}
+
+
+def bench_diagnose(hours: float = 6.0, offset_deg: float = -1.9) -> dict[str, float]:
+    from pipeline.archive import build_tables, read_log
+    from pipeline.calibrate import WindowProblem, load_calibration_settings, mission_data, select_windows
+    from pipeline.diagnose import diagnose_mission
+
+    vehicle = load_vehicle_config(default_vehicle_path())
+    settings = load_calibration_settings()
+    with tempfile.TemporaryDirectory() as tmp:
+        synth = _child("_synth", str(hours), tmp, json.dumps({"elevator_offset": offset_deg}))
+        tables = build_tables(read_log(synth["log"]))
+    start = time.perf_counter()
+    diagnosis = diagnose_mission(tables, vehicle, settings)
+    ours = time.perf_counter() - start
+    named = ", ".join(f"{c.name} {c.estimate:.3f} {c.unit}" for c in diagnosis.causes) or "nothing"
+    print(f"{hours:g} h mission, hidden elevator offset {offset_deg} deg")
+    print(f"calibrate + diagnose (all 7 extensions, selection, intervals): {ours:.1f} s (target < 60 s); named {named}")
+
+    # The reference's method (Appendix C): elevator offset alone, one simulation per grid point.
+    data = mission_data(tables, vehicle, settings)
+    windows = select_windows(data, settings)
+    problem = WindowProblem(vehicle, data, windows.fit_starts, windows.length, ["elevator_offset"], settings)
+    grid = np.arange(-5.0, 5.0 + 1e-9, 0.025)
+    start = time.perf_counter()
+    costs = [float(problem.residual(np.array([value])) @ problem.residual(np.array([value]))) for value in grid]
+    grid_s = time.perf_counter() - start
+    best = float(grid[int(np.argmin(costs))])
+    print(f"reference method, grid search of elevator offset at 0.025 deg ({grid.size} simulations): {grid_s:.1f} s, "
+          f"offset {best:.3f} deg")
+    print(f"ratio grid search / full diagnosis : {grid_s / ours:.2f}x")
+    return {"diagnose_s": round(ours, 2), "grid_search_s": round(grid_s, 2), "ratio": round(grid_s / ours, 2)}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m pipeline.bench")
-    parser.add_argument("which", choices=["simulate", "_plain"])
-    parser.add_argument("duration", nargs="?", type=float, default=60.0)
+    parser.add_argument("which", choices=["simulate", "ingest", "diagnose", "_plain", "_synth", "_ingest", "_read"])
+    parser.add_argument("args", nargs="*")
     args = parser.parse_args(argv)
-    if args.which == "_plain":
-        print(json.dumps(_partial_run_seconds(args.duration)))
-        return 0
-    print(json.dumps(bench_simulate()))
+    internal = {"_plain": lambda a: _partial_run_seconds(float(a[0])), "_synth": lambda a: _synthesise(float(a[0]), a[1], a[2]),
+                "_ingest": lambda a: _ingest(a[0], a[1]), "_read": lambda a: _read_only(a[0])}
+    public = {"simulate": bench_simulate, "ingest": bench_ingest, "diagnose": bench_diagnose}
+    result = internal[args.which](args.args) if args.which in internal else public[args.which]()
+    print(json.dumps(result))
     return 0
 
 

@@ -19,6 +19,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 import yaml
+from scipy.ndimage import uniform_filter1d
 from scipy.optimize import least_squares
 
 from pipeline.archive.tables import MissionTables
@@ -42,6 +43,7 @@ class CalibrationSettings:
     """The contents of ``configs/calibration.yaml`` (see that file for each meaning and unit)."""
 
     windows: Mapping[str, float]
+    inputs: Mapping[str, float]
     noise_floor: Mapping[str, float]
     fit: Mapping[str, Any]
     bounds: Mapping[str, tuple[float, float]]
@@ -65,7 +67,7 @@ def load_calibration_settings(path: str | Path | None = None) -> CalibrationSett
         raise ConfigError(path, f"cannot read calibration settings ({exc})") from None
     if not isinstance(data, dict):
         raise ConfigError(path, "expected a mapping at the top level")
-    for section in ("windows", "noise_floor", "fit", "bounds", "selection"):
+    for section in ("windows", "inputs", "noise_floor", "fit", "bounds", "selection"):
         if not isinstance(data.get(section), dict):
             raise ConfigError(path, f"{section}: missing section")
     bounds = {}
@@ -76,7 +78,7 @@ def load_calibration_settings(path: str | Path | None = None) -> CalibrationSett
         bounds[name] = (float(pair[0]), float(pair[1]))
         if name not in data["fit"].get("jacobian_step", {}):
             raise ConfigError(path, f"fit.jacobian_step.{name}: missing")
-    return CalibrationSettings(data["windows"], data["noise_floor"], data["fit"], bounds, data["selection"],
+    return CalibrationSettings(data["windows"], data["inputs"], data["noise_floor"], data["fit"], bounds, data["selection"],
                                data.get("separating_data") or {})
 
 
@@ -128,7 +130,9 @@ class MissionData:
 def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: CalibrationSettings) -> MissionData:
     """Turn a mission's state and control tables into simulator inputs and measured states.
 
-    Thrust is the hull drag at the measured speed, the reference's propulsion model; the propeller torque
+    The logged speed is smoothed over ``speed_smoothing_s`` before it is forced (speed through water is
+    the noisiest LRAUV sensor; the reference used the speed command instead). Thrust is the hull drag at
+    that speed, the reference's propulsion model; the propeller torque
     acts while the propeller turns; the buoyancy engine enters relative to its median setting (a constant
     departure from neutral is the ``buoyancy_offset`` extension).
     """
@@ -144,6 +148,8 @@ def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: Calibr
     measured = np.zeros((n, len(STATE_NAMES)))
     for name in ("u", "p", "q", "r", "z", "phi", "theta", "psi"):
         measured[:, STATE_INDEX[name]] = fill(column(state, name))
+    smoothing = max(1, int(round(settings.inputs["speed_smoothing_s"] / dt)))
+    measured[:, U] = uniform_filter1d(measured[:, U], smoothing, mode="nearest")
     depth_rate = column(state, "depth_rate")
     cos_term = np.cos(measured[:, THETA]) * np.cos(measured[:, PHI])
     measured[:, W] = fill((depth_rate + measured[:, U] * np.sin(measured[:, THETA])) / cos_term)
@@ -253,6 +259,12 @@ class WindowProblem:
     Residual vector: for every window, after its burn-in, (simulated − observed) pitch over the pitch
     noise, then (simulated − observed) depth rate over the depth-rate noise. Rows of window k are
     ``rows[k]``.
+
+    The initial states listed in ``free_initial_states`` (the unmeasured heave velocity w, and q, which
+    is differentiated from a noisy pitch) are free per window by variable projection: each window's
+    residual is projected off the directions in which an error in its initial state moves it (found by
+    simulating small initial-state perturbations), so that no window's start error is mistaken for a
+    cause. The residual is then that of the best initial state for the given extensions.
     """
 
     def __init__(self, vehicle: VehicleConfig, data: MissionData, starts: np.ndarray, length: int,
@@ -271,17 +283,26 @@ class WindowProblem:
         self.upper = np.array([settings.bound(n)[1] for n in self.names], dtype=float)
         per_window = 2 * self.scored.size
         self.rows = [slice(k * per_window, (k + 1) * per_window) for k in range(self.starts.size)]
+        free = settings.fit["free_initial_states"]
+        self.initial_steps = np.zeros((len(free), len(STATE_NAMES)))
+        for i, state_name in enumerate(free):
+            self.initial_steps[i, STATE_INDEX[state_name]] = settings.fit["initial_state_step"][state_name]
         self._cache: dict[bytes, tuple[np.ndarray, np.ndarray | None]] = {}
 
     @property
     def windows(self) -> int:
         return int(self.starts.size)
 
-    def simulate(self, parameter_sets: np.ndarray) -> np.ndarray:
-        """States of every window for each row of ``parameter_sets``: shape (P, windows, length, 12)."""
+    def simulate(self, parameter_sets: np.ndarray, initial_offsets: np.ndarray | None = None) -> np.ndarray:
+        """States of every window for each row of ``parameter_sets``: shape (P, windows, length, 12).
+
+        ``initial_offsets`` (P, 12) is added to every window's measured initial state of each set.
+        """
         sets = [extensions_from(self.names, row, self.base) for row in np.atleast_2d(parameter_sets)]
         p, w = len(sets), self.windows
         x0 = np.tile(self.data.measured[self.starts], (p, 1))
+        if initial_offsets is not None:
+            x0 = x0 + np.repeat(initial_offsets, w, axis=0)
         out = run_segments(self.vehicle, self.data.controls, sets, x0, np.tile(self.starts, p),
                            np.full(p * w, self.length), np.repeat(np.arange(p), w), measured=self.data.measured,
                            forced_states=DEFAULT_FORCED_STATES)
@@ -295,28 +316,54 @@ class WindowProblem:
         both = np.concatenate([pitch, depth_rate], axis=2)  # (P, windows, 2 * scored)
         return np.nan_to_num(both.reshape(both.shape[0], -1), nan=1e6, posinf=1e6, neginf=-1e6)
 
+    def _evaluate(self, values: np.ndarray, steps: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
+        """Projected residuals at ``values`` and, given forward-difference ``steps``, their Jacobian; all
+        perturbed sets (extensions and initial states) run in one batched simulation."""
+        k, m = values.size, self.initial_steps.shape[0]
+        sets = [values[None, :]]
+        if steps is not None and k:
+            sets.append(values + np.diag(steps))
+        sets.append(np.repeat(values[None, :], m, axis=0))
+        offsets = np.vstack([np.zeros((sum(len(x) for x in sets[:-1]), len(STATE_NAMES))), self.initial_steps])
+        res = self.residuals_of(self.simulate(np.vstack(sets), offsets))
+        base, perturbed, initial = res[0], res[1:len(res) - m], res[len(res) - m:]
+        w = self.windows
+        basis = ((initial - base) / self.initial_steps.sum(axis=1)[:, None]).reshape(m, w, -1).transpose(1, 2, 0)
+        q, _ = np.linalg.qr(basis)  # (windows, rows per window, m), orthonormal per window
+
+        def project(vectors: np.ndarray) -> np.ndarray:  # (windows, rows per window, n)
+            return vectors - q @ (q.transpose(0, 2, 1) @ vectors)
+
+        residual = project(base.reshape(w, -1, 1)).reshape(-1)
+        if steps is None:
+            return residual, None
+        if not k:
+            return residual, np.zeros((residual.size, 0))
+        raw = ((perturbed - base) / steps[:, None]).T  # (rows, k)
+        jacobian = project(raw.reshape(w, -1, k)).reshape(-1, k)
+        return residual, jacobian
+
     def residual_and_jacobian(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Residuals at ``values`` and their forward-difference Jacobian from one batched simulation."""
+        """Projected residuals at ``values`` and their forward-difference Jacobian."""
         values = np.asarray(values, dtype=float)
         key = values.tobytes()
         cached = self._cache.get(key)
         if cached is not None and cached[1] is not None:
             return cached  # type: ignore[return-value]
         steps = np.where(values + self.steps > self.upper, -self.steps, self.steps)
-        sets = np.vstack([values, values + np.diag(steps)]) if values.size else values[None, :]
-        res = self.residuals_of(self.simulate(sets))
-        jac = ((res[1:] - res[0]) / steps[:, None]).T if values.size else np.zeros((res.shape[1], 0))
-        self._cache = {key: (res[0], jac)}
-        return res[0], jac
+        residual, jacobian = self._evaluate(values, steps)
+        assert jacobian is not None
+        self._cache = {key: (residual, jacobian)}
+        return residual, jacobian
 
     def residual(self, values: np.ndarray) -> np.ndarray:
         values = np.asarray(values, dtype=float)
         cached = self._cache.get(values.tobytes())
         if cached is not None:
             return cached[0]
-        res = self.residuals_of(self.simulate(values[None, :]))[0]
-        self._cache = {values.tobytes(): (res, None)}
-        return res
+        residual, _ = self._evaluate(values, None)
+        self._cache = {values.tobytes(): (residual, None)}
+        return residual
 
 
 @dataclass(frozen=True)

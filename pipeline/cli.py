@@ -68,9 +68,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from pipeline.demo import run_demo
+    from pipeline.demo import run_archive_demo, run_demo
 
-    run_demo(load_vehicle_config(args.vehicle))
+    vehicle = load_vehicle_config(args.vehicle)
+    run_demo(vehicle)
+    run_archive_demo(vehicle, args.data)
     return 0
 
 
@@ -130,6 +132,18 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
     return 2 if failed else 0
 
 
+def _cmd_synth(args: argparse.Namespace) -> int:
+    from pipeline.synth import demo_definition_path, synthesise_archive
+
+    missions = synthesise_archive(args.definition or demo_definition_path(), args.out, seed=args.seed)
+    for mission in missions:
+        faults = ", ".join(sorted({f.fault.kind for f in mission.faults})) or "no faults"
+        print(f"{mission.mission_id}: {mission.log_path} ({faults})")
+    print(f"synthesised {len(missions)} missions into {args.out} (fault catalogue {args.out / 'faults.csv'}; "
+          f"the truth of the hidden effects is in {args.out / 'truth'}, which the pipeline never reads)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="lrauv-fdd", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"%(prog)s {_package_version()}")
@@ -172,8 +186,16 @@ def build_parser() -> argparse.ArgumentParser:
     diag.add_argument("--report", type=Path, help="folder for the Markdown report, figures and calibrated model")
     diag.set_defaults(handler=_cmd_diagnose)
 
+    synth = commands.add_parser("synth", help="synthesise an archive of LRAUV missions with hidden effects and faults")
+    synth.add_argument("out", type=Path, help="archive root to write")
+    synth.add_argument("--definition", type=Path, help="archive definition YAML (default configs/demo_archive.yaml)")
+    synth.add_argument("--seed", type=int, help="override the definition's seed")
+    synth.set_defaults(handler=_cmd_synth)
+
     demo = commands.add_parser("demo", help="the main job: a demonstration of the model and simulator")
     demo.add_argument("--vehicle", type=Path, default=default_vehicle_path(), help="vehicle YAML")
+    demo.add_argument("--data", type=Path, default=default_vehicle_path().parents[2] / "data",
+                      help="data folder for the demo archive, tables and reports (default ./data)")
     demo.set_defaults(handler=_cmd_demo)
     return parser
 

@@ -90,7 +90,7 @@ def markdown(diagnosis: "Diagnosis", figures: dict[str, str]) -> str:
         lines.append("Nothing beyond noise: no extension reduces the cross-validated error consistently.")
     lines += ["", "Selection rounds (leave-one-window-out, blocked by window):", ""]
     lines += [f"- {s.candidate}: CV pitch RMSE {s.cv_pitch_rmse_deg:.3f} deg, t = {s.t_statistic:.1f}, "
-              f"relative gain {s.relative_gain:.1%} — {'kept' if s.accepted else 'stopped'}" for s in diagnosis.steps]
+              f"relative gain {s.relative_gain:.1%} — {('removed' if s.candidate.startswith('-') else 'kept') if s.accepted else 'stopped'}" for s in diagnosis.steps]
     if d["equivalence_classes"]:
         lines += ["", "## Not told apart by this mission", ""]
         for members in d["equivalence_classes"]:

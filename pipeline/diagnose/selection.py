@@ -1,10 +1,12 @@
 """Name the cause: forward selection over the catalogue of model extensions, scored by blocked
 cross-validation, with window-level uncertainty and an identifiability check.
 
-Residuals of open-loop windows are strongly autocorrelated, so the sample is the *window*, not the
-sample: the score is the leave-one-window-out (LOWO) prediction error, a cause is kept only if the
+Where no single cause passes but two together do (effects that partly cancel), the pair is added: a
+one-step look-ahead. Residuals of open-loop windows are strongly autocorrelated, so the unit is the
+*window*, not the sample: the score is the leave-one-window-out (LOWO) prediction error, a cause is kept only if the
 per-window error reductions are consistently positive (an across-window t statistic) and large enough,
-and the 95 % interval comes from the window jackknife. Refitting without each window is approximated by
+and the 95 % interval comes from the window jackknife, widened by the systematic errors that no window
+shows: how the log represents the elevator between samples, and a stated model-form allowance. Refitting without each window is approximated by
 one Gauss–Newton step from the full fit, using the per-window Jacobians that the fit already has:
 
     Δθ₋ₖ = −(H − Hₖ)⁻¹ (g − gₖ),   H = Σ JₖᵀJₖ,  g = Σ Jₖᵀrₖ,
@@ -14,7 +16,7 @@ and the window's cross-validated residual is rₖ + Jₖ Δθ₋ₖ.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Sequence
 
 import numpy as np
@@ -86,10 +88,12 @@ def score_fit(problem: WindowProblem, result: FitResult) -> ModelScore:
     return ModelScore(result, cross_validate(problem, result.values, residual, jacobian))
 
 
-def jackknife_interval(replicates: np.ndarray, estimate: float, level: float = 0.95) -> tuple[float, float]:
-    """Window-jackknife interval around ``estimate`` from the leave-one-window-out replicates."""
+def jackknife_interval(replicates: np.ndarray, estimate: float, level: float = 0.95,
+                       systematic_sd: float = 0.0) -> tuple[float, float]:
+    """Window-jackknife interval around ``estimate`` from the leave-one-window-out replicates, with an
+    optional systematic standard deviation added in quadrature."""
     w = replicates.size
-    se = math.sqrt((w - 1) / w * float(np.sum((replicates - replicates.mean()) ** 2)))
+    se = math.sqrt((w - 1) / w * float(np.sum((replicates - replicates.mean()) ** 2)) + systematic_sd ** 2)
     half = float(stats.t.ppf(0.5 + level / 2, df=max(w - 1, 1))) * se
     return estimate - half, estimate + half
 
@@ -155,10 +159,10 @@ def _problem(vehicle: VehicleConfig, data: MissionData, starts: np.ndarray, leng
     return WindowProblem(vehicle, data, starts, length, names, settings)
 
 
-def _refit(vehicle, data, starts, length, settings, current: FitResult, candidate: str) -> ModelScore:
-    names = current.names + (candidate,)
+def _refit(vehicle, data, starts, length, settings, current: FitResult, added: tuple[str, ...]) -> ModelScore:
+    names = current.names + added
     problem = _problem(vehicle, data, starts, length, names, settings)
-    initial = np.append(current.values, getattr(NEUTRAL, candidate))
+    initial = np.append(current.values, [getattr(NEUTRAL, c) for c in added])
     return score_fit(problem, fit(problem, initial))
 
 
@@ -185,24 +189,89 @@ def forward_selection(vehicle: VehicleConfig, data: MissionData, starts: np.ndar
         if not candidates:
             break
         ranked = _linearised_rank(problem_all, current.fit, candidates)[: int(sel["refit_top"])]
-        scored = [_refit(vehicle, data, starts, length, settings, current.fit, c) for c in ranked]
+        scored = [_refit(vehicle, data, starts, length, settings, current.fit, (c,)) for c in ranked]
         best_index = int(np.argmin([s.cv.total for s in scored]))
-        best, name = scored[best_index], ranked[best_index]
+        best, added = scored[best_index], (ranked[best_index],)
         t, relative = _improvement(current.cv, best.cv)
         accepted = t >= sel["min_t"] and relative >= sel["min_relative_gain"]
-        steps.append(SelectionStep(name, best.cv.pitch_rmse_deg, t, relative, accepted))
+        if not accepted and len(ranked) >= 2:
+            # Two causes that partly cancel each other help little one at a time: look one step ahead.
+            pairs = [(a, b) for i, a in enumerate(ranked) for b in ranked[i + 1:]]
+            pair_scores = [_refit(vehicle, data, starts, length, settings, current.fit, pair) for pair in pairs]
+            pair_index = int(np.argmin([s.cv.total for s in pair_scores]))
+            pair_t, pair_relative = _improvement(current.cv, pair_scores[pair_index].cv)
+            if pair_t >= sel["min_t"] and pair_relative >= sel["min_relative_gain"]:
+                best, added, t, relative, accepted = (pair_scores[pair_index], pairs[pair_index], pair_t,
+                                                      pair_relative, True)
+        steps.append(SelectionStep("+".join(added), best.cv.pitch_rmse_deg, t, relative, accepted))
         if not accepted:
             break
-        gains[name] = (current.cv.pitch_rmse_deg - best.cv.pitch_rmse_deg, t)
-        current = best
+        for name in added:
+            gains[name] = ((current.cv.pitch_rmse_deg - best.cv.pitch_rmse_deg) / len(added), t)
+        current = _drop_redundant(vehicle, data, starts, length, settings, best, steps)
 
     causes = []
+    representation = input_representation_sd(vehicle, data, starts, length, settings, current.fit)
     for i, name in enumerate(current.fit.names):
         estimate = float(current.fit.values[i])
-        interval = jackknife_interval(current.cv.replicates[:, i], estimate)
+        model_form = float(sel["model_form_fraction"]) * abs(estimate - getattr(NEUTRAL, name))
+        interval = jackknife_interval(current.cv.replicates[:, i], estimate,
+                                      systematic_sd=math.hypot(float(representation[i]), model_form))
         causes.append(Cause(name, estimate, UNITS[name], interval, gains[name][0], gains[name][1]))
     classes, advice, correlations = _equivalences(vehicle, data, starts, length, settings, current, baseline)
     return Selection(tuple(causes), current, baseline, tuple(steps), classes, advice, correlations)
+
+
+def _drop_redundant(vehicle, data, starts, length, settings, current: ModelScore,
+                    steps: list[SelectionStep]) -> ModelScore:
+    """Backward steps: a cause that no longer earns its place once others are in (by the same rule that
+    admits one) is removed, the least useful first, until every cause earns its place."""
+    sel = settings.selection
+    while len(current.fit.names) > 1:
+        reduced = []
+        for i, name in enumerate(current.fit.names):
+            rest = FitResult(tuple(n for n in current.fit.names if n != name), np.delete(current.fit.values, i), 0.0, 0, True)
+            without = _refit(vehicle, data, starts, length, settings, rest, ())
+            t, relative = _improvement(without.cv, current.cv)
+            reduced.append((t, relative, name, without))
+        t, relative, name, without = min(reduced, key=lambda item: item[0])
+        if t >= sel["min_t"] and relative >= sel["min_relative_gain"]:
+            break
+        steps.append(SelectionStep(f"-{name}", without.cv.pitch_rmse_deg, t, relative, True))
+        current = without
+    return current
+
+
+def _shifted(values: np.ndarray, samples: float) -> np.ndarray:
+    """``values`` delayed by a fraction of samples (linear interpolation, held at the start)."""
+    index = np.arange(values.size, dtype=float)
+    return np.interp(index - samples, index, values)
+
+
+def input_representation_sd(vehicle, data: MissionData, starts, length, settings, final: FitResult) -> np.ndarray:
+    """Systematic s.d. of each fitted cause from how the log represents the elevator between samples.
+
+    The window jackknife sees only what varies between windows; what the log cannot show is common to
+    all of them. Two departures, each taken as one standard deviation, are propagated to the estimates
+    by one Gauss–Newton step from the fit: the elevator delayed by the s.d. of a uniform timing error of
+    ``timing_resolution_s`` (when in the log cycle the angle was read), and the elevator smoothed by one
+    sample ([¼, ½, ¼]: the sub-sample motion a 2.5 Hz log misses).
+    """
+    if not final.names:
+        return np.zeros(0)
+    dt = data.controls.dt
+    delay = float(settings.selection["timing_resolution_s"]) / math.sqrt(12.0) / dt
+    elevator = data.controls.elevator
+    smoothed = np.convolve(np.pad(elevator, 1, mode="edge"), [0.25, 0.5, 0.25], mode="valid")
+    base = _problem(vehicle, data, starts, length, final.names, settings)
+    residual, jacobian = base.residual_and_jacobian(final.values)
+    variance = np.zeros(len(final.names))
+    for perturbed in (_shifted(elevator, delay), smoothed):
+        other = replace(data, controls=replace(data.controls, elevator=perturbed))
+        moved = _problem(vehicle, other, starts, length, final.names, settings).residual(final.values)
+        step = -_ridge_solve(jacobian.T @ jacobian, jacobian.T @ (moved - residual))
+        variance += step ** 2
+    return np.sqrt(variance)
 
 
 def _equivalences(vehicle, data, starts, length, settings, final: ModelScore, baseline: ModelScore):
@@ -233,7 +302,7 @@ def _equivalences(vehicle, data, starts, length, settings, final: ModelScore, ba
                 continue
             rest = FitResult(tuple(n for n in final.fit.names if n != selected),
                              np.delete(final.fit.values, i), 0.0, 0, True)
-            swapped = _refit(vehicle, data, starts, length, settings, rest, other)
+            swapped = _refit(vehicle, data, starts, length, settings, rest, (other,))
             kept = (baseline.cv.total - swapped.cv.total) / max(baseline.cv.total - final.cv.total, 1e-300)
             if kept >= sel["equivalence_gain_fraction"]:
                 members.append(other)

@@ -72,6 +72,6 @@ def test_fit_recovers_a_random_offset_and_cv_matches_exact_refits(tethys, settin
 
 def test_bad_settings_file(tmp_path):
     path = tmp_path / "cal.yaml"
-    path.write_text("windows: {}\nnoise_floor: {}\nfit: {jacobian_step: {}}\nbounds: {elevator_offset: [1, -1]}\nselection: {}\n")
+    path.write_text("windows: {}\ninputs: {}\nnoise_floor: {}\nfit: {jacobian_step: {}}\nbounds: {elevator_offset: [1, -1]}\nselection: {}\n")
     with pytest.raises(ConfigError, match=r"cal\.yaml: bounds\.elevator_offset: expected \[low, high\]"):
         load_calibration_settings(path)
