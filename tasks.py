@@ -41,7 +41,8 @@ def main(argv: list[str]) -> int:
     if argv[0] == "demo":
         command = [str(BIN / "lrauv-fdd"), "demo", *argv[1:]]
     else:
-        command = [str(BIN / "python"), "-m", "pytest", *argv[1:]]
+        # one worker per core: the hidden-effect tests synthesise and diagnose missions, minutes each
+        command = [str(BIN / "python"), "-m", "pytest", "-n", "auto", *argv[1:]]
     return subprocess.run(command, cwd=ROOT).returncode
 
 

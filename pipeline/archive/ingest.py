@@ -115,6 +115,7 @@ def _ingest_one(
             syslog_labels=read_syslog(syslog) if syslog else None,
             speed_per_prop_rate=speed_per_prop_rate,
         )
+        del raw  # a three-week log's raw series are gigabytes; the tables are all that is written
         outputs = write_tables(tables, out_dir)
     except ArchiveError as error:
         return IngestOutcome(path, mission_id, False, str(error), None)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 from types import MappingProxyType
 
@@ -17,7 +18,7 @@ import netCDF4
 import numpy as np
 
 from pipeline.archive.discover import mission_identity
-from pipeline.archive.tables import LoggedSeries, RawLog, assemble_raw_log
+from pipeline.archive.tables import LoggedSeries, RawLog, assemble_raw_log, shared_array
 from pipeline.atomic import atomic_path
 from pipeline.archive.units import VARIABLES, time_scale_and_offset
 from pipeline.errors import ArchiveError
@@ -112,6 +113,7 @@ def read_nc4(path: str | Path, *, vehicle: str | None = None) -> RawLog:
     """
     path = Path(path)
     logged: dict[str, LoggedSeries] = {}
+    times: list[np.ndarray] = []
     try:
         with netCDF4.Dataset(path) as dataset:
             attrs = {name: str(dataset.getncattr(name)) for name in dataset.ncattrs()}
@@ -119,7 +121,8 @@ def read_nc4(path: str | Path, *, vehicle: str | None = None) -> RawLog:
                 found = _first_present(dataset, spec.paths)
                 if found is not None:
                     source, group, variable = found
-                    logged[spec.name] = _logged_series(path, group, variable, source)
+                    series = _logged_series(path, group, variable, source)
+                    logged[spec.name] = replace(series, time_s=shared_array(series.time_s, times))
     except (OSError, RuntimeError) as error:
         raise ArchiveError(path, f"cannot read as NetCDF (truncated or corrupt?): {error}") from None
     mission = mission_identity(path, attrs.get("vehicle"), vehicle)

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-from bisect import bisect_left
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,6 +31,7 @@ import pyarrow.parquet as pq
 from pipeline.archive.discover import FaultInterval, MissionIdentity, SyslogLabels
 from pipeline.archive.units import VARIABLES, si_factor
 from pipeline.atomic import atomic_path
+from pipeline.jit import kernel
 from pipeline.errors import ArchiveError
 
 DEFAULT_GRID_S = 0.4
@@ -149,26 +149,42 @@ def sha256_of(path: str | Path) -> str:
     return digest.hexdigest()
 
 
+@kernel
+def _longest_increasing_kernel(time: np.ndarray) -> np.ndarray:
+    """Patience sort: indices of a longest strictly increasing subsequence, O(n log n), compiled because a
+    three-week attitude stream has tens of millions of samples."""
+    n = time.shape[0]
+    tails = np.empty(n)
+    tail_index = np.empty(n, np.int64)
+    previous = np.empty(n, np.int64)
+    length = 0
+    for i in range(n):
+        t = time[i]
+        lo, hi = 0, length
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if tails[mid] < t:
+                lo = mid + 1
+            else:
+                hi = mid
+        tails[lo] = t
+        tail_index[lo] = i
+        previous[i] = tail_index[lo - 1] if lo > 0 else -1
+        if lo == length:
+            length += 1
+    chain = np.empty(length, np.int64)
+    k = tail_index[length - 1] if length else -1
+    for j in range(length - 1, -1, -1):
+        chain[j] = k
+        k = previous[k]
+    return chain
+
+
 def _longest_increasing(time: np.ndarray) -> np.ndarray:
-    """Indices of a longest strictly increasing subsequence of ``time`` (patience sort, O(n log n))."""
+    """Indices of a longest strictly increasing subsequence of ``time``."""
     if np.all(np.diff(time) > 0):
         return np.arange(len(time))
-    tails: list[float] = []
-    tail_index: list[int] = []
-    previous = [-1] * len(time)
-    for i, t in enumerate(time.tolist()):
-        k = bisect_left(tails, t)
-        if k == len(tails):
-            tails.append(t)
-            tail_index.append(i)
-        else:
-            tails[k] = t
-            tail_index[k] = i
-        previous[i] = tail_index[k - 1] if k else -1
-    chain = [tail_index[-1]]
-    while previous[chain[-1]] >= 0:
-        chain.append(previous[chain[-1]])
-    return np.array(chain[::-1])
+    return _longest_increasing_kernel(np.ascontiguousarray(time, dtype=np.float64))
 
 
 def clean_series(
@@ -215,9 +231,28 @@ def _unusable_reason(total: int, dropped: Mapping[str, int], kept: int) -> str:
     return f"only {kept} usable sample(s) of {total}"
 
 
+MEDIAN_SAMPLES_PER_SERIES = 100_000
+"""Timestamps per series that enter the log's median time: enough for a reference good to minutes, few
+enough that a three-week log does not copy all its times at once."""
+
+
+def shared_array(array: np.ndarray, pool: list[np.ndarray]) -> np.ndarray:
+    """An array of ``pool`` equal to ``array`` if there is one, else ``array`` (added to the pool).
+
+    Variables logged together carry equal time axes; sharing one array instead of a copy each keeps a
+    long log's memory down.
+    """
+    for other in pool:
+        if other.shape == array.shape and np.array_equal(other, array):
+            return other
+    pool.append(array)
+    return array
+
+
 def _log_median_time(logged: Mapping[str, LoggedSeries]) -> float:
-    """Median of all plausible timestamps of a log [s since 1970]; NaN when there are none."""
-    times = np.concatenate([s.time_s for s in logged.values()])
+    """Median of the plausible timestamps of a log (evenly strided per series) [s since 1970]; NaN when
+    there are none."""
+    times = np.concatenate([s.time_s[:: max(1, len(s.time_s) // MEDIAN_SAMPLES_PER_SERIES)] for s in logged.values()])
     low, high = PLAUSIBLE_TIME_S
     with np.errstate(invalid="ignore"):
         plausible = times[(times >= low) & (times < high)]
@@ -227,7 +262,7 @@ def _log_median_time(logged: Mapping[str, LoggedSeries]) -> float:
 def assemble_raw_log(
     path: str | Path,
     log_format: str,
-    logged: Mapping[str, LoggedSeries],
+    logged: dict[str, LoggedSeries],
     *,
     attrs: Mapping[str, str],
     mission: MissionIdentity,
@@ -242,7 +277,8 @@ def assemble_raw_log(
     log_format
         ``"nc4"`` or ``"csv"``.
     logged
-        Canonical name to the series as found in the log.
+        Canonical name to the series as found in the log. Consumed: each raw series is removed once it
+        is cleaned, so that a long log is not held twice.
     attrs
         Global attributes of the log.
     mission
@@ -260,19 +296,21 @@ def assemble_raw_log(
     if absent:
         raise ArchiveError(path, f"missing required variable(s): {', '.join(absent)}")
     reference_s = _log_median_time(logged)
+    cleaned_times: list[np.ndarray] = []
     series: dict[str, Series] = {}
     dropped: dict[str, dict[str, int]] = {}
     ignored: dict[str, str] = {}
     for spec in VARIABLES:
-        raw = logged.get(spec.name)
+        raw = logged.pop(spec.name, None)
         if raw is None:
             continue
         values = np.asarray(raw.values, dtype=float)
         if len(values):
-            values = values * si_factor(raw.unit, spec.quantity, source=path, variable=raw.source)
+            values *= si_factor(raw.unit, spec.quantity, source=path, variable=raw.source)
         time, values, dropped[spec.name] = clean_series(
             np.asarray(raw.time_s, dtype=float), values, reference_s
         )
+        time = shared_array(time, cleaned_times)
         if len(time) >= 2:
             series[spec.name] = Series(time, values, raw.source, raw.unit)
             continue
@@ -602,8 +640,8 @@ def build_tables(
     label_cols, label_meta = _labels(
         time, raw.mission.mission_id, faults or (), syslog_labels, syslog_window_s
     )
-    state = pd.DataFrame({"time": time, **state_cols, "valid": state_valid, **label_cols})
-    control = pd.DataFrame({"time": time, **control_cols, "valid": control_valid})
+    state = pd.DataFrame({"time": time, **state_cols, "valid": state_valid, **label_cols}, copy=False)
+    control = pd.DataFrame({"time": time, **control_cols, "valid": control_valid}, copy=False)
     metadata = {
         "mission_id": raw.mission.mission_id,
         "vehicle": raw.mission.vehicle,
