@@ -186,7 +186,7 @@ def forward_selection(vehicle: VehicleConfig, data: MissionData, starts: np.ndar
     # Without enough windows there is no cross-validation, and nothing is named.
     while problem_all.windows >= settings.windows["min_windows"]:
         candidates = [n for n in all_names if n not in current.fit.names]
-        if not candidates:
+        if not candidates or len(current.fit.names) >= sel["max_causes"]:
             break
         ranked = _linearised_rank(problem_all, current.fit, candidates)[: int(sel["refit_top"])]
         scored = [_refit(vehicle, data, starts, length, settings, current.fit, (c,)) for c in ranked]
