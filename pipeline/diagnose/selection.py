@@ -24,7 +24,7 @@ from scipy import stats
 
 from pipeline.calibrate import CalibrationSettings, FitResult, MissionData, WindowProblem, fit
 from pipeline.vehicle.config import VehicleConfig
-from pipeline.vehicle.extensions import CATALOGUE, NEUTRAL
+from pipeline.vehicle.extensions import CATALOGUE, NEUTRAL, actual_elevator
 
 UNITS = {spec.name: spec.unit for spec in CATALOGUE}
 
@@ -242,12 +242,6 @@ def _drop_redundant(vehicle, data, starts, length, settings, current: ModelScore
     return current
 
 
-def _shifted(values: np.ndarray, samples: float) -> np.ndarray:
-    """``values`` delayed by a fraction of samples (linear interpolation, held at the start)."""
-    index = np.arange(values.size, dtype=float)
-    return np.interp(index - samples, index, values)
-
-
 def input_representation_sd(vehicle, data: MissionData, starts, length, settings, final: FitResult) -> np.ndarray:
     """Systematic s.d. of each fitted cause from how the log represents the elevator between samples.
 
@@ -260,13 +254,13 @@ def input_representation_sd(vehicle, data: MissionData, starts, length, settings
     if not final.names:
         return np.zeros(0)
     dt = data.controls.dt
-    delay = float(settings.selection["timing_resolution_s"]) / math.sqrt(12.0) / dt
+    delay_s = float(settings.selection["timing_resolution_s"]) / math.sqrt(12.0)
     elevator = data.controls.elevator
     smoothed = np.convolve(np.pad(elevator, 1, mode="edge"), [0.25, 0.5, 0.25], mode="valid")
     base = _problem(vehicle, data, starts, length, final.names, settings)
     residual, jacobian = base.residual_and_jacobian(final.values)
     variance = np.zeros(len(final.names))
-    for perturbed in (_shifted(elevator, delay), smoothed):
+    for perturbed in (actual_elevator(elevator, dt, 0.0, 0.0, delay_s), smoothed):
         other = replace(data, controls=replace(data.controls, elevator=perturbed))
         moved = _problem(vehicle, other, starts, length, final.names, settings).residual(final.values)
         step = -_ridge_solve(jacobian.T @ jacobian, jacobian.T @ (moved - residual))
