@@ -46,6 +46,7 @@ selection:
   min_t: 3.0               # across-window t statistic of the cross-validated error reduction
   min_relative_gain: 0.05  # and at least this fraction of the current cross-validated error
   refit_top: 3             # candidates refitted nonlinearly per round (ranked by a linearised score)
+  refit_top_pairs: 1       # pairs of those refitted when no single one passes (ranked the same way)
   max_causes: 4            # selection stops here: each further round costs several fits of many parameters
   timing_resolution_s: 0.4 # logged controls are timed to within one log cycle: a uniform error of this
                            # full width enters every interval through each estimate's sensitivity to a delay

@@ -287,7 +287,8 @@ class WindowProblem:
         self.initial_steps = np.zeros((len(free), len(STATE_NAMES)))
         for i, state_name in enumerate(free):
             self.initial_steps[i, STATE_INDEX[state_name]] = settings.fit["initial_state_step"][state_name]
-        self._cache: dict[bytes, tuple[np.ndarray, np.ndarray | None]] = {}
+        self._point: tuple[bytes, np.ndarray, np.ndarray] | None = None
+        self._jacobian: tuple[bytes, np.ndarray, np.ndarray] | None = None
 
     @property
     def windows(self) -> int:
@@ -316,54 +317,55 @@ class WindowProblem:
         both = np.concatenate([pitch, depth_rate], axis=2)  # (P, windows, 2 * scored)
         return np.nan_to_num(both.reshape(both.shape[0], -1), nan=1e6, posinf=1e6, neginf=-1e6)
 
-    def _evaluate(self, values: np.ndarray, steps: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
-        """Projected residuals at ``values`` and, given forward-difference ``steps``, their Jacobian; all
-        perturbed sets (extensions and initial states) run in one batched simulation."""
-        k, m = values.size, self.initial_steps.shape[0]
-        sets = [values[None, :]]
-        if steps is not None and k:
-            sets.append(values + np.diag(steps))
-        sets.append(np.repeat(values[None, :], m, axis=0))
-        offsets = np.vstack([np.zeros((sum(len(x) for x in sets[:-1]), len(STATE_NAMES))), self.initial_steps])
-        res = self.residuals_of(self.simulate(np.vstack(sets), offsets))
-        base, perturbed, initial = res[0], res[1:len(res) - m], res[len(res) - m:]
-        w = self.windows
-        basis = ((initial - base) / self.initial_steps.sum(axis=1)[:, None]).reshape(m, w, -1).transpose(1, 2, 0)
-        q, _ = np.linalg.qr(basis)  # (windows, rows per window, m), orthonormal per window
+    def _projection(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Unprojected residual at ``values``, shape (windows, rows per window), and each window's
+        orthonormal basis of the directions an initial-state error moves it, (windows, rows, m).
 
-        def project(vectors: np.ndarray) -> np.ndarray:  # (windows, rows per window, n)
-            return vectors - q @ (q.transpose(0, 2, 1) @ vectors)
-
-        residual = project(base.reshape(w, -1, 1)).reshape(-1)
-        if steps is None:
-            return residual, None
-        if not k:
-            return residual, np.zeros((residual.size, 0))
-        raw = ((perturbed - base) / steps[:, None]).T  # (rows, k)
-        jacobian = project(raw.reshape(w, -1, k)).reshape(-1, k)
-        return residual, jacobian
-
-    def residual_and_jacobian(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Projected residuals at ``values`` and their forward-difference Jacobian."""
-        values = np.asarray(values, dtype=float)
+        The last point is kept, so that the Jacobian at a point whose residual the optimiser has just
+        evaluated costs only the perturbed extensions."""
         key = values.tobytes()
-        cached = self._cache.get(key)
-        if cached is not None and cached[1] is not None:
-            return cached  # type: ignore[return-value]
-        steps = np.where(values + self.steps > self.upper, -self.steps, self.steps)
-        residual, jacobian = self._evaluate(values, steps)
-        assert jacobian is not None
-        self._cache = {key: (residual, jacobian)}
-        return residual, jacobian
+        if self._point is not None and self._point[0] == key:
+            return self._point[1], self._point[2]
+        m = self.initial_steps.shape[0]
+        sets = np.repeat(values[None, :], 1 + m, axis=0)
+        offsets = np.vstack([np.zeros((1, len(STATE_NAMES))), self.initial_steps])
+        res = self.residuals_of(self.simulate(sets, offsets))
+        w = self.windows
+        base = res[0].reshape(w, -1)
+        basis = ((res[1:] - res[0]) / self.initial_steps.sum(axis=1)[:, None]).reshape(m, w, -1).transpose(1, 2, 0)
+        q, _ = np.linalg.qr(basis)
+        self._point = (key, base, q)
+        return base, q
+
+    @staticmethod
+    def _project(q: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+        """``vectors`` (windows, rows per window, n) without their components along each window's basis."""
+        return vectors - q @ (q.transpose(0, 2, 1) @ vectors)
 
     def residual(self, values: np.ndarray) -> np.ndarray:
+        """Projected residuals at ``values``: those of the best free initial states."""
+        base, q = self._projection(np.asarray(values, dtype=float))
+        return self._project(q, base[:, :, None]).reshape(-1)
+
+    def residual_and_jacobian(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Projected residuals at ``values`` and their forward-difference Jacobian (steps from the settings,
+        turned back at an upper bound)."""
         values = np.asarray(values, dtype=float)
-        cached = self._cache.get(values.tobytes())
-        if cached is not None:
-            return cached[0]
-        residual, _ = self._evaluate(values, None)
-        self._cache = {values.tobytes(): (residual, None)}
-        return residual
+        key = values.tobytes()
+        if self._jacobian is not None and self._jacobian[0] == key:
+            return self._jacobian[1], self._jacobian[2]
+        base, q = self._projection(values)
+        residual = self._project(q, base[:, :, None]).reshape(-1)
+        k, w = values.size, self.windows
+        if k:
+            steps = np.where(values + self.steps > self.upper, -self.steps, self.steps)
+            perturbed = self.residuals_of(self.simulate(values + np.diag(steps)))
+            raw = ((perturbed - base.reshape(-1)) / steps[:, None]).T  # (rows, k)
+            jacobian = self._project(q, raw.reshape(w, -1, k)).reshape(-1, k)
+        else:
+            jacobian = np.zeros((residual.size, 0))
+        self._jacobian = (key, residual, jacobian)
+        return residual, jacobian
 
 
 @dataclass(frozen=True)
@@ -391,8 +393,11 @@ def _starts(problem: WindowProblem, initial: np.ndarray, count: int) -> list[np.
     return starts
 
 
-def fit(problem: WindowProblem, initial: Sequence[float] | None = None) -> FitResult:
-    """Bounded least squares over the problem's windows from a few starts strictly inside the bounds."""
+def fit(problem: WindowProblem, initial: Sequence[float] | None = None, *, starts: int | None = None) -> FitResult:
+    """Bounded least squares over the problem's windows from a few starts strictly inside the bounds.
+
+    ``starts`` (default: the settings' ``fit.starts``) counts ``initial`` itself; one start suits a warm
+    start from a neighbouring model, whose minimum is near."""
     if not problem.names:
         res = problem.residual(np.zeros(0))
         return FitResult((), np.zeros(0), float(0.5 * res @ res), 1, True)
@@ -400,7 +405,7 @@ def fit(problem: WindowProblem, initial: Sequence[float] | None = None) -> FitRe
     initial = neutral if initial is None else np.asarray(initial, dtype=float)
     settings = problem.settings.fit
     best: FitResult | None = None
-    for start in _starts(problem, initial, int(settings["starts"])):
+    for start in _starts(problem, initial, int(settings["starts"] if starts is None else starts)):
         result = least_squares(problem.residual, start, jac=lambda x: problem.residual_and_jacobian(x)[1],
                                bounds=(problem.lower, problem.upper), x_scale="jac", loss=settings["loss"],
                                f_scale=float(settings["f_scale"]), max_nfev=int(settings["max_nfev"]))

@@ -138,20 +138,21 @@ def _improvement(before: CrossValidation, after: CrossValidation) -> tuple[float
     return t, float(d.sum() / before.total) if before.total > 0 else 0.0
 
 
-def _linearised_rank(problem_all: WindowProblem, current: FitResult, candidates: Sequence[str]) -> list[str]:
-    """Candidates ranked by the LOWO error of a one-step Gauss–Newton fit that adds each of them."""
+def _linearised_rank(problem_all: WindowProblem, current: FitResult,
+                     additions: Sequence[tuple[str, ...]]) -> list[tuple[str, ...]]:
+    """Additions (tuples of causes) ranked by the LOWO error of a one-step Gauss–Newton fit that adds them."""
     point = np.array([dict(zip(current.names, current.values)).get(n, getattr(NEUTRAL, n))
                       for n in problem_all.names])
     residual, jacobian = problem_all.residual_and_jacobian(point)
     columns = {n: i for i, n in enumerate(problem_all.names)}
     scores = {}
-    for candidate in candidates:
-        idx = [columns[n] for n in current.names] + [columns[candidate]]
+    for added in additions:
+        idx = [columns[n] for n in current.names + added]
         j = jacobian[:, idx]
         step = -_ridge_solve(j.T @ j, j.T @ residual)
         moved = residual + j @ step
-        scores[candidate] = cross_validate(problem_all, point[idx] + step, moved, j).total
-    return sorted(candidates, key=scores.__getitem__)
+        scores[added] = cross_validate(problem_all, point[idx] + step, moved, j).total
+    return sorted(additions, key=scores.__getitem__)
 
 
 def _problem(vehicle: VehicleConfig, data: MissionData, starts: np.ndarray, length: int, names: Sequence[str],
@@ -159,11 +160,13 @@ def _problem(vehicle: VehicleConfig, data: MissionData, starts: np.ndarray, leng
     return WindowProblem(vehicle, data, starts, length, names, settings)
 
 
-def _refit(vehicle, data, starts, length, settings, current: FitResult, added: tuple[str, ...]) -> ModelScore:
+def _refit(vehicle, data, starts, length, settings, current: FitResult, added: tuple[str, ...],
+           fit_starts: int | None = 1) -> ModelScore:
+    """``current`` with ``added`` refitted; candidates are warm-started once, a kept model from every start."""
     names = current.names + added
     problem = _problem(vehicle, data, starts, length, names, settings)
     initial = np.append(current.values, [getattr(NEUTRAL, c) for c in added])
-    return score_fit(problem, fit(problem, initial))
+    return score_fit(problem, fit(problem, initial, starts=fit_starts))
 
 
 def _parameter_correlation(jacobian: np.ndarray) -> np.ndarray:
@@ -188,7 +191,8 @@ def forward_selection(vehicle: VehicleConfig, data: MissionData, starts: np.ndar
         candidates = [n for n in all_names if n not in current.fit.names]
         if not candidates or len(current.fit.names) >= sel["max_causes"]:
             break
-        ranked = _linearised_rank(problem_all, current.fit, candidates)[: int(sel["refit_top"])]
+        ranked = [c for (c,) in _linearised_rank(problem_all, current.fit, [(c,) for c in candidates])]
+        ranked = ranked[: int(sel["refit_top"])]
         scored = [_refit(vehicle, data, starts, length, settings, current.fit, (c,)) for c in ranked]
         best_index = int(np.argmin([s.cv.total for s in scored]))
         best, added = scored[best_index], (ranked[best_index],)
@@ -196,8 +200,10 @@ def forward_selection(vehicle: VehicleConfig, data: MissionData, starts: np.ndar
         accepted = t >= sel["min_t"] and relative >= sel["min_relative_gain"]
         if not accepted and len(ranked) >= 2:
             # Two causes that partly cancel each other help little one at a time: look one step ahead.
-            pairs = [(a, b) for i, a in enumerate(ranked) for b in ranked[i + 1:]]
-            pair_scores = [_refit(vehicle, data, starts, length, settings, current.fit, pair) for pair in pairs]
+            pairs = _linearised_rank(problem_all, current.fit,
+                                     [(a, b) for i, a in enumerate(ranked) for b in ranked[i + 1:]])
+            pair_scores = [_refit(vehicle, data, starts, length, settings, current.fit, pair)
+                           for pair in pairs[: int(sel["refit_top_pairs"])]]
             pair_index = int(np.argmin([s.cv.total for s in pair_scores]))
             pair_t, pair_relative = _improvement(current.cv, pair_scores[pair_index].cv)
             if pair_t >= sel["min_t"] and pair_relative >= sel["min_relative_gain"]:
@@ -206,6 +212,8 @@ def forward_selection(vehicle: VehicleConfig, data: MissionData, starts: np.ndar
         steps.append(SelectionStep("+".join(added), best.cv.pitch_rmse_deg, t, relative, accepted))
         if not accepted:
             break
+        # The kept model is refitted from every start: a warm start may sit in a local minimum.
+        best = _refit(vehicle, data, starts, length, settings, best.fit, (), fit_starts=None)
         for name in added:
             gains[name] = ((current.cv.pitch_rmse_deg - best.cv.pitch_rmse_deg) / len(added), t)
         current = _drop_redundant(vehicle, data, starts, length, settings, best, steps)
