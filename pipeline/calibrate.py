@@ -89,6 +89,16 @@ def kinematic_depth_rate(states: np.ndarray) -> np.ndarray:
     return -u * np.sin(theta) + v * np.cos(theta) * np.sin(phi) + w * np.cos(theta) * np.cos(phi)
 
 
+def smooth_ignoring_gaps(values: np.ndarray, samples: int) -> np.ndarray:
+    """Centred moving average over ``samples`` of the finite values only (normalised convolution): next to
+    a gap the mean is of the samples that exist, not pulled towards a fill value. NaN where none exist."""
+    finite = np.isfinite(values)
+    total = uniform_filter1d(np.where(finite, values, 0.0), samples, mode="nearest")
+    weight = uniform_filter1d(finite.astype(float), samples, mode="nearest")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(weight > 0, total / weight, np.nan)
+
+
 def _noise_sd(values: np.ndarray, floor: float) -> float:
     """Measurement noise s.d. from second differences (a smooth signal's are ~0): sd(Δ²x)/√6."""
     second = np.diff(values[np.isfinite(values)], 2)
@@ -149,7 +159,7 @@ def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: Calibr
     for name in ("u", "p", "q", "r", "z", "phi", "theta", "psi"):
         measured[:, STATE_INDEX[name]] = fill(column(state, name))
     smoothing = max(1, int(round(settings.inputs["speed_smoothing_s"] / dt)))
-    measured[:, U] = uniform_filter1d(measured[:, U], smoothing, mode="nearest")
+    measured[:, U] = fill(smooth_ignoring_gaps(column(state, "u"), smoothing))
     depth_rate = column(state, "depth_rate")
     cos_term = np.cos(measured[:, THETA]) * np.cos(measured[:, PHI])
     measured[:, W] = fill((depth_rate + measured[:, U] * np.sin(measured[:, THETA])) / cos_term)
