@@ -144,6 +144,49 @@ def _cmd_synth(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    import json
+
+    from pipeline.atomic import atomic_path
+    from pipeline.classify import evaluate_archive
+
+    result = evaluate_archive(args.archive, faults=args.faults, data_dir=args.data, vehicle=args.vehicle,
+                              tracking_uri=args.tracking_uri)
+    for name, summary in result["classifiers"].items():
+        if "error" in summary:
+            print(f"{name}: error: {summary['error']}")
+            continue
+        kinds = ", ".join(f"{k} {v:.3f}" for k, v in summary["per_kind_auc"].items())
+        print(f"{name}: LOMO AUC {summary['auc']:.4f}; TPR {summary['tpr']:.3f} at FPR {summary['fpr']:.4f} "
+              f"(p >= {summary['threshold']:.3g}); per kind: {kinds}; version {summary['run']['version']}"
+              f"{' (champion)' if summary['run']['champion'] else ' (challenger)'}")
+    for failure in result["failed"]:
+        print(f"lrauv-fdd: error: {failure['mission']} ({failure['stage']}): {failure['error']}", file=sys.stderr)
+    print(f"evaluated {result['missions']} missions, {len(result['failed'])} failed; see the runs with: "
+          f"{result['mlflow_ui']}")
+    if args.json:
+        with atomic_path(args.json) as tmp:
+            tmp.write_text(json.dumps(result, indent=1, default=float))
+    return 2 if result["failed"] else 0
+
+
+def _cmd_score(args: argparse.Namespace) -> int:
+    from pipeline.classify import score_log
+
+    frame = score_log(args.log, args.model, vehicle=args.vehicle, calibration=args.calibration,
+                      tracking_uri=args.tracking_uri)
+    usable = frame["usable"]
+    print(f"{args.log}: {int(usable.sum())} usable samples, fault probability max "
+          f"{frame['fault_probability'].max():.3f}, above 0.5 for {int((frame['fault_probability'] >= 0.5).sum())}")
+    if args.out:
+        from pipeline.atomic import atomic_path
+
+        with atomic_path(args.out) as tmp:
+            frame.to_csv(tmp, index=False)
+        print(f"wrote {len(frame)} samples to {args.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="lrauv-fdd", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"%(prog)s {_package_version()}")
@@ -191,6 +234,28 @@ def build_parser() -> argparse.ArgumentParser:
     synth.add_argument("--definition", type=Path, help="archive definition YAML (default configs/demo_archive.yaml)")
     synth.add_argument("--seed", type=int, help="override the definition's seed")
     synth.set_defaults(handler=_cmd_synth)
+
+    evaluate = commands.add_parser("evaluate", help="calibrate every mission of an archive, fit and evaluate the "
+                                                    "pooled fault classifiers, register them in MLflow")
+    evaluate.add_argument("archive", type=Path, help="archive root")
+    evaluate.add_argument("--faults", type=Path, help="fault catalogue CSV (default: the archive's faults.csv)")
+    evaluate.add_argument("--json", type=Path, help="write the evaluation of every classifier to this file")
+    evaluate.add_argument("--data", type=Path, default=default_vehicle_path().parents[2] / "data",
+                          help="data folder for tables, calibrations, residuals and figures (default ./data)")
+    evaluate.add_argument("--vehicle", type=Path, help="default vehicle YAML (default configs/vehicles/tethys.yaml)")
+    evaluate.add_argument("--tracking-uri", help="MLflow store (default configs/classifiers.yaml, or "
+                                                 "$LRAUV_FDD_MLFLOW_URI)")
+    evaluate.set_defaults(handler=_cmd_evaluate)
+
+    score = commands.add_parser("score", help="fault probability over time of one log under a registered classifier")
+    score.add_argument("log", type=Path, metavar="LOG")
+    score.add_argument("--model", required=True, help="model URI, e.g. models:/lrauv-fault-simulated@champion")
+    score.add_argument("--out", type=Path, help="write time, fault_probability, usable to this CSV")
+    score.add_argument("--calibration", type=Path, help="the log's calibration YAML (default: calibrate the log)")
+    score.add_argument("--vehicle", type=Path, help="vehicle YAML (default: the log's vehicle, else Tethys)")
+    score.add_argument("--tracking-uri", help="MLflow store (default configs/classifiers.yaml, or "
+                                              "$LRAUV_FDD_MLFLOW_URI)")
+    score.set_defaults(handler=_cmd_score)
 
     demo = commands.add_parser("demo", help="the main job: a demonstration of the model and simulator")
     demo.add_argument("--vehicle", type=Path, default=default_vehicle_path(), help="vehicle YAML")

@@ -1,0 +1,111 @@
+"""Event-level figures of a classifier at one threshold: episodes detected, delays, false alarms per day.
+
+Sample-level ROC (§2.5) weighs a 900 s fault 300 times more than a 3 s collision; an operator sees
+events. An episode (consecutive catalogued samples of one kind, `pipeline.classify.residuals.fault_episodes`)
+is detected when some sample from its onset to ``grace_s`` after its end scores at or above the threshold;
+the delay is from the onset to that first alarm [s]. Normal samples within ``grace_s`` after an episode
+(the vehicle recovering) are not counted as normal operation; the others' alarms, merged when closer than
+``merge_s``, are false alarms, reported per 24 h of normal operation.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+SECONDS_PER_DAY = 86_400.0
+
+
+@dataclass(frozen=True)
+class EpisodeOutcome:
+    """One fault episode at the threshold: when it started and ended [s since 1970], whether and when it was
+    detected (``delay_s`` from onset, NaN when missed)."""
+
+    mission: str
+    episode: int
+    kind: str
+    onset_s: float
+    end_s: float
+    detected: bool
+    delay_s: float
+
+
+@dataclass(frozen=True)
+class EventSummary:
+    """Episodes detected, delays, and false alarms per 24 h of normal operation at ``threshold``."""
+
+    threshold: float
+    episodes: tuple[EpisodeOutcome, ...]
+    false_alarms: int
+    normal_hours: float
+
+    @property
+    def false_alarms_per_day(self) -> float:
+        return self.false_alarms / self.normal_hours * 24.0 if self.normal_hours > 0 else float("nan")
+
+    def _summary(self, episodes: list[EpisodeOutcome]) -> dict[str, Any]:
+        delays = [e.delay_s for e in episodes if e.detected]
+        return {"episodes": len(episodes), "detected": sum(e.detected for e in episodes),
+                "fraction_detected": (sum(e.detected for e in episodes) / len(episodes)) if episodes else None,
+                "median_delay_s": float(np.median(delays)) if delays else None,
+                "max_delay_s": float(np.max(delays)) if delays else None}
+
+    def as_json(self) -> dict[str, Any]:
+        kinds = sorted({e.kind for e in self.episodes})
+        return {"threshold": self.threshold, **self._summary(list(self.episodes)),
+                "false_alarms": self.false_alarms, "normal_hours": self.normal_hours,
+                "false_alarms_per_24h": self.false_alarms_per_day,
+                "per_kind": {k: self._summary([e for e in self.episodes if e.kind == k]) for k in kinds}}
+
+
+def _event_count(times: np.ndarray, merge_s: float) -> int:
+    """Number of alarm events among alarm sample times [s] (sorted): a new event after a gap > ``merge_s``."""
+    if times.size == 0:
+        return 0
+    return int(1 + np.count_nonzero(np.diff(times) > merge_s))
+
+
+def event_summary(training: pd.DataFrame, scores: np.ndarray, threshold: float, *, grace_s: float,
+                  merge_s: float) -> EventSummary:
+    """Event-level figures of ``scores`` (one per row of ``training``) at ``threshold``.
+
+    Parameters
+    ----------
+    training : pandas.DataFrame
+        Rows with ``mission``, ``time`` [s], ``fault``, ``fault_kind``, ``episode`` (`training_set`).
+    scores : ndarray
+        Fault probability of every row.
+    threshold : float
+        Alarm when score >= threshold.
+    grace_s, merge_s : float
+        See the module docstring [s].
+    """
+    alarm_all = np.asarray(scores, dtype=float) >= threshold
+    outcomes: list[EpisodeOutcome] = []
+    false_alarms, normal_s = 0, 0.0
+    for mission, rows in training.groupby("mission", sort=True):
+        index = rows.index.to_numpy()
+        time = rows["time"].to_numpy(float)
+        order = np.argsort(time, kind="stable")
+        index, time = index[order], time[order]
+        alarm = alarm_all[training.index.get_indexer(index)]
+        fault = rows["fault"].to_numpy()[order].astype(bool)
+        episode = rows["episode"].to_numpy()[order]
+        kind = rows["fault_kind"].to_numpy()[order]
+        dt = float(np.median(np.diff(time))) if time.size > 1 else 0.0
+        recovering = np.zeros(time.size, dtype=bool)
+        for number in np.unique(episode[episode >= 0]):
+            members = episode == number
+            onset, end = float(time[members].min()), float(time[members].max())
+            window = (time >= onset) & (time <= end + grace_s)
+            hits = time[window & alarm]
+            detected = hits.size > 0
+            outcomes.append(EpisodeOutcome(str(mission), int(number), str(kind[members][0]), onset, end, detected,
+                                           float(hits.min() - onset) if detected else float("nan")))
+            recovering |= (time > end) & (time <= end + grace_s)
+        normal = ~fault & ~recovering
+        false_alarms += _event_count(time[normal & alarm], merge_s)
+        normal_s += float(normal.sum()) * dt
+    return EventSummary(float(threshold), tuple(outcomes), false_alarms, normal_s / 3600.0)

@@ -1,0 +1,294 @@
+"""Simulated pitch over a whole mission and the residuals that indicate faults (§3.2, Eq. 2.14, Figure 6).
+
+The mission's calibrated model is simulated with u, p and φ forced from the log (§3.2), re-initialised
+from the measured state at the start of each window ("multiple shooting"). A window that restarts inside
+a fault starts from the faulty state and hides the fault until the model drifts away again, so the
+windows here are not the calibration's: in every run of usable samples a window of ``window_s`` starts
+every ``restart_every_s``, and each sample takes its residual from the *oldest* window that covers it.
+After the first ``restart_every_s`` of a run, every residual comes from a simulation that has run at
+least ``restart_every_s`` without being corrected, so a fault shorter than that is always seen from a
+window that started before it (the reference simulated whole dives). In practice the pitch dynamics
+are so strongly restored (hydrostatic stiffness and damping) that the simulated pitch forgets its initial
+state within seconds, and the window placement changes little.
+
+With ``actuator_inputs: command`` the elevator and battery enter the simulation as their *commands*
+passed through a rate-limited servo (`servo_response`), not as their logged positions: the model then says
+what the vehicle should have done, so a jammed elevator or battery (whose logged position is the jammed
+one, consistent with the flight) shows as a residual; the reference's simulator likewise "responds
+directly to the control loop actuator commands" (§4).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pandas as pd
+
+from pipeline.archive.tables import MissionTables
+from pipeline.calibrate import CalibrationSettings, MissionData, kinematic_depth_rate, mission_data
+from pipeline.classify.settings import ClassifierSettings, load_classifier_settings
+from pipeline.jit import kernel
+from pipeline.simulate import DEFAULT_FORCED_STATES, run_segments
+from pipeline.vehicle.config import VehicleConfig
+from pipeline.vehicle.extensions import ModelExtensions
+from pipeline.vehicle.model import STATE_INDEX, STATE_NAMES
+
+THETA, Z = STATE_INDEX["theta"], STATE_INDEX["z"]
+RESIDUAL_COLUMNS = ("mission", "time", "depth_m", "depth_rate_m_s", "pitch_deg", "pitch_sim_deg",
+                    "pitch_residual_deg", "depth_rate_sim_m_s", "depth_rate_residual_m_s", "elevator_deg",
+                    "elevator_saturated", "usable", "fault", "fault_kind", "episode")
+"""Columns of `mission_residuals`, in order."""
+
+
+def runs_of(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(start, end) sample indices of every maximal run of True in ``mask`` (end exclusive)."""
+    edges = np.diff(np.concatenate(([0], np.asarray(mask, dtype=np.int8), [0])))
+    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist()))
+
+
+def staggered_windows(mask: np.ndarray, restart: int, length: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Windows of ``length`` samples starting every ``restart`` samples in each run of ``mask``.
+
+    Parameters
+    ----------
+    mask : ndarray of bool, shape (N,)
+        Samples that may be simulated; a window never spans a False sample.
+    restart, length : int
+        Window spacing and length [samples], ``1 <= restart <= length``.
+
+    Returns
+    -------
+    starts, lengths : ndarray of int, shape (W,)
+        First sample and number of samples of each window (windows are cut at the end of their run).
+    source : ndarray of int, shape (N,)
+        For every sample in a run, the index into the concatenated window outputs (window order) of its
+        value in the oldest window covering it; −1 outside the runs.
+    """
+    starts, lengths = [], []
+    source = np.full(np.asarray(mask).shape[0], -1, dtype=np.int64)
+    offset = 0
+    for a, b in runs_of(mask):
+        run_starts = np.arange(a, b, restart, dtype=np.int64)
+        run_lengths = np.minimum(length, b - run_starts)
+        offsets = offset + np.concatenate(([0], np.cumsum(run_lengths)[:-1]))
+        i = np.arange(a, b)
+        # window k covers i iff a + k·restart <= i < a + k·restart + length: the oldest is the smallest k
+        k = np.maximum(0, -((-(i - a - length + 1)) // restart))
+        source[a:b] = offsets[k] + (i - run_starts[k])
+        starts.append(run_starts)
+        lengths.append(run_lengths)
+        offset += int(run_lengths.sum())
+    if not starts:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), source
+    return np.concatenate(starts), np.concatenate(lengths), source
+
+
+@kernel
+def _slew(command, dt, rate, limit, initial):
+    out = np.empty_like(command)
+    x = initial
+    step = rate * dt
+    for i in range(command.shape[0]):
+        target = min(max(command[i], -limit), limit)
+        x += min(max(target - x, -step), step)
+        out[i] = x
+    return out
+
+
+def servo_response(command: np.ndarray, dt: float, rate: float, *, limit: float = math.inf,
+                   initial: float | None = None) -> np.ndarray:
+    """Position of a rate-limited servo following ``command``, clipped to ±``limit``.
+
+    Parameters
+    ----------
+    command : ndarray
+        Commanded position [rad or m]; NaN samples are not allowed (fill them first).
+    dt : float
+        Sample step [s].
+    rate : float
+        Slew rate [rad/s or m/s].
+    limit : float
+        Travel [rad or m].
+    initial : float, optional
+        Position at the first sample (default the first command).
+    """
+    command = np.ascontiguousarray(command, dtype=np.float64)
+    if command.size == 0:
+        return command.copy()
+    start = float(command[0] if initial is None else initial)
+    return _slew(command, float(dt), float(rate), float(limit), start)
+
+
+def commanded_controls(data: MissionData, tables: MissionTables, classifier: ClassifierSettings) -> MissionData:
+    """``data`` with the elevator and battery positions replaced by their servo-filtered commands.
+
+    Where ``elevator_cmd`` or ``mass_position_cmd`` is not logged (NaN) the measured position is used;
+    with ``actuator_inputs: measured`` the data is returned unchanged.
+    """
+    res = classifier.residuals
+    if res["actuator_inputs"] == "measured":
+        return data
+    c = data.controls
+    changes = {}
+    for name, column, rate, limit in (
+            ("elevator", "elevator_cmd", math.radians(res["elevator_rate_deg_s"]), math.radians(res["elevator_limit_deg"])),
+            ("mass_position", "mass_position_cmd", res["mass_position_rate_m_s"], math.inf)):
+        measured = getattr(c, name)
+        if column not in tables.control:
+            continue
+        command = tables.control[column].to_numpy(float)
+        logged = np.isfinite(command)
+        if not logged.any():
+            continue
+        follows = servo_response(np.where(logged, command, measured), c.dt, rate, limit=limit, initial=measured[0])
+        changes[name] = np.where(logged, follows, measured)
+    return dataclasses.replace(data, controls=dataclasses.replace(c, **changes)) if changes else data
+
+
+def fault_episodes(fault: np.ndarray, kind: np.ndarray) -> np.ndarray:
+    """Episode number of every sample: consecutive fault samples of one kind form an episode.
+
+    Returns an int array, −1 where ``fault`` is False, episodes numbered 0, 1, … in time order.
+    """
+    fault = np.asarray(fault, dtype=bool)
+    kind = np.asarray(kind, dtype=object)
+    change = np.ones(fault.shape[0], dtype=bool)
+    change[1:] = (fault[1:] != fault[:-1]) | (kind[1:] != kind[:-1])
+    starts = change & fault
+    episode = np.cumsum(starts) - 1
+    return np.where(fault, episode, -1).astype(np.int64)
+
+
+def usable_mask(data: MissionData, tables: MissionTables, settings: CalibrationSettings) -> np.ndarray:
+    """Samples that enter the classifiers: valid state and controls, finite depth rate, below the surface.
+
+    Unlike the calibration's `MissionData.usable` this keeps catalogued faults and slow or steep flight
+    (a fault makes both), and uses no label: the scoring of an unlabelled log sees the same samples.
+    """
+    valid = tables.state["valid"].to_numpy(bool) & tables.control["valid"].to_numpy(bool)
+    return valid & np.isfinite(data.depth_rate) & (data.measured[:, Z] >= settings.windows["min_depth_m"])
+
+
+def _settled_initial_states(vehicle: VehicleConfig, data: MissionData, extensions: ModelExtensions,
+                            starts: np.ndarray, lengths: np.ndarray, settings: CalibrationSettings,
+                            classifier: ClassifierSettings) -> np.ndarray:
+    """Initial states of the windows with the unmeasured heave velocity w (and q, differentiated from a
+    noisy pitch) fitted to the first ``initial_state_fit_s`` of each window.
+
+    A window started from the measured state alone opens with a transient of several degrees (w comes
+    from a noisy depth rate); one Gauss–Newton step of the free initial states against the observed pitch
+    and depth rate (weighted by their noise, as the calibration) settles it. Only the first seconds enter,
+    so a fault later in the window is not fitted away.
+    """
+    free = settings.fit["free_initial_states"]
+    steps = np.zeros((len(free), len(STATE_NAMES)))
+    for i, name in enumerate(free):
+        steps[i, STATE_INDEX[name]] = settings.fit["initial_state_step"][name]
+    fitted = max(2, int(round(classifier.residuals["initial_state_fit_s"] / data.controls.dt)))
+    head = np.minimum(lengths, fitted)
+    x0 = data.measured[starts]
+    w = starts.size
+    trials = np.vstack([x0] + [x0 + step for step in steps])
+    out = run_segments(vehicle, data.controls, [extensions], trials, np.tile(starts, 1 + len(free)),
+                       np.tile(head, 1 + len(free)), np.zeros(trials.shape[0], np.int64), measured=data.measured,
+                       forced_states=DEFAULT_FORCED_STATES)
+    offsets = np.concatenate(([0], np.cumsum(np.tile(head, 1 + len(free)))[:-1]))
+
+    def residual(k: int, trial: int) -> np.ndarray:
+        segment = out[offsets[trial * w + k]: offsets[trial * w + k] + head[k]]
+        index = np.arange(starts[k], starts[k] + head[k])
+        pitch = (segment[:, THETA] - data.measured[index, THETA]) / data.noise_pitch
+        depth_rate = (kinematic_depth_rate(segment) - data.depth_rate[index]) / data.noise_depth_rate
+        return np.nan_to_num(np.concatenate([pitch, depth_rate]))
+
+    settled = x0.copy()
+    for k in range(w):
+        base = residual(k, 0)
+        basis = np.column_stack([(residual(k, 1 + i) - base) / steps[i].sum() for i in range(len(free))])
+        change, *_ = np.linalg.lstsq(basis, -base, rcond=None)
+        settled[k] += change @ (steps / steps.sum(axis=1)[:, None])  # per unit of each free state
+    return settled
+
+
+def simulate_residual_windows(vehicle: VehicleConfig, data: MissionData, extensions: ModelExtensions,
+                              usable: np.ndarray, classifier: ClassifierSettings,
+                              settings: CalibrationSettings) -> np.ndarray:
+    """Simulated states of every sample from its oldest covering window: shape (N, 12), NaN where unusable."""
+    dt = data.controls.dt
+    restart = max(1, int(round(classifier.residuals["restart_every_s"] / dt)))
+    length = max(restart, int(round(classifier.residuals["window_s"] / dt)))
+    starts, lengths, source = staggered_windows(usable, restart, length)
+    states = np.full(data.measured.shape, np.nan)
+    if starts.size == 0:
+        return states
+    x0 = _settled_initial_states(vehicle, data, extensions, starts, lengths, settings, classifier)
+    out = run_segments(vehicle, data.controls, [extensions], x0, starts, lengths,
+                       np.zeros(starts.size, np.int64), measured=data.measured, forced_states=DEFAULT_FORCED_STATES)
+    inside = source >= 0
+    states[inside] = out[source[inside]]
+    return states
+
+
+def mission_residuals(tables: MissionTables, vehicle: VehicleConfig, extensions: ModelExtensions,
+                      settings: CalibrationSettings, *, classifier: ClassifierSettings | None = None) -> pd.DataFrame:
+    """One row per grid sample: observed and simulated pitch and depth rate, their residuals, labels.
+
+    Parameters
+    ----------
+    tables : MissionTables
+        The mission's state and control tables (uniform grid).
+    vehicle : VehicleConfig
+    extensions : ModelExtensions
+        The mission's calibrated model (`pipeline.diagnose.Diagnosis.extensions`).
+    settings : CalibrationSettings
+        Inputs (speed smoothing) and the surface depth, as the calibration used them.
+    classifier : ClassifierSettings, optional
+        Window placement, actuator inputs and the elevator limit (default ``configs/classifiers.yaml``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns `RESIDUAL_COLUMNS`: ``pitch_residual_deg`` = observed − simulated pitch [deg] (Eq. 2.14
+        without the absolute value), ``depth_rate_residual_m_s`` = observed − simulated depth rate [m/s,
+        positive down], ``elevator_saturated`` where |elevator| is within ``saturation_margin_deg`` of
+        ``elevator_limit_deg``, ``usable`` as `usable_mask`, ``fault`` 0/1 and ``fault_kind`` from the
+        catalogue, ``episode`` as `fault_episodes`. Simulated and residual columns are NaN where not usable.
+    """
+    classifier = classifier or load_classifier_settings()
+    data = mission_data(tables, vehicle, settings)
+    usable = usable_mask(data, tables, settings)
+    simulated = simulate_residual_windows(vehicle, commanded_controls(data, tables, classifier), extensions, usable,
+                                          classifier, settings)
+    pitch = np.degrees(np.where(tables.state["valid"].to_numpy(bool), tables.state["theta"].to_numpy(float), np.nan))
+    pitch_sim = np.degrees(simulated[:, THETA])
+    depth_rate_sim = kinematic_depth_rate(simulated)
+    elevator = np.degrees(tables.control["elevator"].to_numpy(float))
+    limit = classifier.residuals["elevator_limit_deg"] - classifier.residuals["saturation_margin_deg"]
+    fault = tables.state["fault"].to_numpy(bool) if "fault" in tables.state else np.zeros(len(pitch), bool)
+    kind = (tables.state["fault_kind"].fillna("").astype(str).to_numpy(object) if "fault_kind" in tables.state
+            else np.full(len(pitch), "", dtype=object))
+    kind = np.where(fault, kind, "")
+    return pd.DataFrame({
+        "mission": data.mission,
+        "time": data.time,
+        "depth_m": tables.state["z"].to_numpy(float),
+        "depth_rate_m_s": data.depth_rate,
+        "pitch_deg": pitch,
+        "pitch_sim_deg": pitch_sim,
+        "pitch_residual_deg": pitch - pitch_sim,
+        "depth_rate_sim_m_s": depth_rate_sim,
+        "depth_rate_residual_m_s": data.depth_rate - depth_rate_sim,
+        "elevator_deg": elevator,
+        "elevator_saturated": np.abs(np.nan_to_num(elevator)) >= limit,
+        "usable": usable,
+        "fault": fault.astype(np.int64),
+        "fault_kind": kind.astype(str),
+        "episode": fault_episodes(fault, kind),
+    }, columns=list(RESIDUAL_COLUMNS))
+
+
+def grid_step(frame: pd.DataFrame) -> float:
+    """Median sample spacing [s] of a residual frame (one mission)."""
+    time = frame["time"].to_numpy(float)
+    return float(np.median(np.diff(time))) if time.size > 1 else math.nan
