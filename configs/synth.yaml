@@ -132,6 +132,9 @@ hidden_effects:
 faults:
   edge_margin_s: 900.0          # drawn faults keep this far from the mission's start and end [s]
   spacing_s: 600.0              # and this far from each other [s]
+  battery_acting_m: 0.001       # a stuck battery is labelled while its command is this far from it [m]: 1 mm of
+                                # 26 kg is 0.26 N m, a pitch change of about 1.5 deg before the elevator takes it
+  battery_merge_s: 60.0         # its stretches closer than this are one label [s]
   elevator_loss:  {duration_s: [900.0, 2400.0], value: [0.2, 0.5]}    # lift factor [-]
   # elevator_stuck: the elevator jams within +-value of neutral [deg]; a jam beyond ~4 deg at 1.4 m/s pitches the model
   # past 80 deg. collision: pitch moment magnitude [N m]; beyond this range the vehicle passes 80 deg at 0.6 m/s.

@@ -241,7 +241,7 @@ def _fault_settings(data: Any, source: Path) -> FaultSettings:
                 value = (low * scale, high * scale)
         ranges[kind] = FaultRange(_pair(entry.get("duration_s"), f"faults.{kind}.duration_s", source), value)
     try:
-        return FaultSettings(MappingProxyType(ranges), **_numbers(data, ("edge_margin_s", "spacing_s"), "faults",
+        return FaultSettings(MappingProxyType(ranges), **_numbers(data, ("edge_margin_s", "spacing_s", "battery_acting_m", "battery_merge_s"), "faults",
                                                                   source))
     except ConfigError as error:
         raise ConfigError(source, error.problem) from None
@@ -400,17 +400,20 @@ def _truth(spec: MissionSpec, mission_id: str, log: Path, root: Path, seed: int,
            gaps_s: Sequence[tuple[float, float]], bad_timestamps: Mapping[str, Any]) -> dict[str, Any]:
     """The truth record of a mission (see the module docstring); ``replay`` holds what `replay_flight`
     needs, times relative to the start so that the flight is reproduced bit for bit."""
-    labels = {id(item.fault): item for item in labelled}
+    labels: dict[int, list[LabelledFault]] = {}
+    for item in labelled:
+        labels.setdefault(id(item.fault), []).append(item)
     t0 = spec.start_s
 
     def fault_entry(fault: Any) -> dict[str, Any]:
-        item = labels.get(id(fault))
+        items = labels.get(id(fault), [])
         return {"kind": fault.kind, "start": iso_utc(t0 + fault.start_s), "end": iso_utc(t0 + fault.end_s),
                 "start_s": t0 + fault.start_s, "end_s": t0 + fault.end_s, "value": fault.value,
-                "value_unit": _FAULT_VALUE_UNITS.get(fault.kind), "labelled": item is not None,
-                "label_start_s": None if item is None else t0 + item.label_start_s,
-                "label_end_s": None if item is None else t0 + item.label_end_s,
-                "note": None if item is None else item.note}
+                "value_unit": _FAULT_VALUE_UNITS.get(fault.kind), "labelled": bool(items),
+                "label_start_s": t0 + items[0].label_start_s if items else None,
+                "label_end_s": t0 + items[-1].label_end_s if items else None,
+                "labels": [{"start_s": t0 + i.label_start_s, "end_s": t0 + i.label_end_s} for i in items],
+                "note": items[0].note if items else None}
 
     return {
         "mission": mission_id,
@@ -490,7 +493,7 @@ def synthesise_mission(spec: MissionSpec, out_dir: str | Path, rng: np.random.Ge
     faults = schedule_faults(spec.faults, spec.duration_s, plan.depth_max, settings.faults, local)
     noise_seed = int(local.integers(0, 2**32))
     record = fly(spec.vehicle, plan, extensions, faults, settings.flight, noise_seed)
-    labelled = label_faults(faults, record)
+    labelled = label_faults(faults, record, settings.faults)
     gaps = draw_gaps(spec.duration_s, settings.logging, labelled, local)
     log = log_flight(record, spec.start_s, settings.flight, settings.logging, gaps, local)
     del record  # a long mission's streams are gigabytes; the file writer needs only the log

@@ -121,11 +121,17 @@ class FaultSettings:
         No drawn fault starts closer than this to the mission start or ends closer to its end [s].
     spacing_s : float
         Minimum time between drawn faults [s].
+    battery_acting_m : float
+        A stuck battery acts on the flight while its command is further than this from where it stuck [m].
+    battery_merge_s : float
+        Stretches of a stuck battery's action closer than this are labelled as one [s].
     """
 
     ranges: Mapping[str, FaultRange]
     edge_margin_s: float
     spacing_s: float
+    battery_acting_m: float
+    battery_merge_s: float
 
     def __post_init__(self) -> None:
         missing = [k for k in FAULT_KINDS if k not in self.ranges]
@@ -226,10 +232,13 @@ def _duration(request: FaultRequest, settings: FaultSettings, rng: np.random.Gen
     return float(rng.uniform(*settings.ranges[request.kind].duration_s))
 
 
-def label_faults(faults: Sequence[Fault], record: "FlightRecord") -> tuple[LabelledFault, ...]:
-    """The catalogue's view of the flown faults: the interval each acted and a note.
+def label_faults(faults: Sequence[Fault], record: "FlightRecord", settings: FaultSettings) -> tuple[LabelledFault, ...]:
+    """The catalogue's view of the flown faults: the interval each acted on the flight, and a note.
 
-    Faults that never acted (a seafloor never reached) are left out.
+    A stuck battery acts while its command is more than ``settings.battery_acting_m`` from where it stuck
+    (a battery stuck where it was told to stay changes nothing, and no operator would mark it): it gets
+    one label per such stretch, stretches less than ``settings.battery_merge_s`` apart counting as one.
+    Faults that never acted (a seafloor never reached, a battery whose command never left it) are left out.
     """
     labelled = []
     for fault, acting in zip(faults, record.acting_s):
@@ -237,6 +246,11 @@ def label_faults(faults: Sequence[Fault], record: "FlightRecord") -> tuple[Label
             continue
         # the flight acts on whole steps; the label stays within the fault's own interval
         start, end = max(acting[0], fault.start_s), min(acting[1], fault.end_s)
+        intervals = [(start, end)]
+        if fault.kind == "battery_stuck":
+            intervals = _battery_acting(record, start, end, settings)
+        if not intervals:
+            continue
         if fault.kind == "elevator_loss":
             note = f"elevator lift at {fault.value:.2f} of normal"
         elif fault.kind == "collision":
@@ -249,8 +263,25 @@ def label_faults(faults: Sequence[Fault], record: "FlightRecord") -> tuple[Label
             stuck = record.slow_column(column)[index]
             note = (f"elevator stuck at {math.degrees(stuck):+.2f} deg" if column == "elevator"
                     else f"battery stuck at {stuck * 1e3:+.1f} mm")
-        labelled.append(LabelledFault(fault, start, end, note))
+        labelled.extend(LabelledFault(fault, a, b, note) for a, b in intervals)
     return tuple(labelled)
+
+
+def _battery_acting(record: "FlightRecord", start: float, end: float,
+                    settings: FaultSettings) -> list[tuple[float, float]]:
+    """Stretches of [start, end) in which the battery command is away from the stuck battery [s]."""
+    t = record.slow_time
+    away = (t >= start) & (t < end) & (np.abs(record.slow_column("mass_position_cmd")
+                                              - record.slow_column("mass_position")) > settings.battery_acting_m)
+    edges = np.diff(np.concatenate(([0], away.astype(np.int8), [0])))
+    stretches: list[tuple[float, float]] = []
+    for i, j in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+        a, b = float(t[i]), min(float(t[j - 1]) + record.slow_step_s, end)
+        if stretches and a - stretches[-1][1] < settings.battery_merge_s:
+            stretches[-1] = (stretches[-1][0], b)
+        else:
+            stretches.append((a, b))
+    return stretches
 
 
 @dataclass(frozen=True)

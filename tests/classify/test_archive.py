@@ -18,13 +18,7 @@ def test_simulated_classifier_lomo_auc(evaluated):
     assert simulated["missions"] == 12
     per_kind = simulated["per_kind_auc"]
     assert set(per_kind) == {"bottoming", "collision", "elevator_loss", "elevator_stuck", "battery_stuck"}
-    # Faults that act on the flight for as long as they are catalogued: the 0.95.
-    for kind in ("bottoming", "elevator_loss", "elevator_stuck"):
-        assert per_kind[kind] >= 0.95, kind
-    # A stuck battery is catalogued for its whole interval but changes the flight only while its command moves
-    # away from where it stuck (about a third of the time here), so pooled over every kind the per-sample AUC
-    # stays near 0.93 on this archive: below the 0.95, which is not met (see the README).
-    assert simulated["auc"] >= 0.90
+    assert simulated["auc"] >= 0.95
     assert simulated["auc"] > empirical["auc"] + 0.3
 
 

@@ -110,16 +110,21 @@ def test_demo_catalogue_and_truth_files_agree(demo):
         assert truth["mission"] == mission.mission_id and truth["seed"] == mission.seed
         assert truth["hidden_effects"] == mission.extensions.as_dict()
         rows = sorted(by_mission.get(mission.mission_id, []), key=lambda r: r.start_s)
-        truths = sorted((f for f in truth["faults"] if f["labelled"]), key=lambda f: f["label_start_s"])
-        assert [r.kind for r in rows] == [f["kind"] for f in truths]
-        for row, fault in zip(rows, truths):
-            assert row.start_s == pytest.approx(fault["label_start_s"], abs=1e-3)
-            assert row.end_s == pytest.approx(fault["label_end_s"], abs=1e-3)
+        truths = sorted(((f, label) for f in truth["faults"] for label in f["labels"]),
+                        key=lambda item: item[1]["start_s"])
+        assert [r.kind for r in rows] == [f["kind"] for f, _ in truths]
+        for row, (fault, label) in zip(rows, truths):
+            assert row.start_s == pytest.approx(label["start_s"], abs=1e-3)
+            assert row.end_s == pytest.approx(label["end_s"], abs=1e-3)
+            assert fault["label_start_s"] <= row.start_s < row.end_s <= fault["label_end_s"] + 1e-3
             assert fault["start_s"] <= row.start_s < row.end_s <= fault["end_s"] + 1e-3
             assert row.note == fault["note"]
-    # every fault the demo asks for reached the catalogue (the seafloors were all reached)
+    # every fault the demo asks for reached the catalogue (the seafloors were all reached), a stuck battery
+    # in one row per stretch it acted
     requested = sorted(r.kind for spec in load_archive_definition(demo_definition_path()).missions for r in spec.faults)
-    assert sorted(row.kind for row in catalogue) == requested
+    assert sorted({(row.mission, row.kind, row.note) for row in catalogue}) == sorted(
+        {(m.mission_id, f.fault.kind, f.note) for m in missions for f in m.faults})
+    assert sorted(f.fault.kind for m in missions for f in {id(f.fault): f for f in m.faults}.values()) == requested
 
 
 def logged_on_rows(mission, truth, variable: str, rate_hz: float) -> tuple[np.ndarray, np.ndarray]:

@@ -27,7 +27,7 @@ def counterfactual(flight, drawn_plan, settings, kind: str, seed: int):
     (fault,) = schedule_faults([FaultRequest(kind)], DURATION_S, plan.depth_max, settings.faults,
                                np.random.default_rng(seed))
     faulty, clean = flight(plan, faults=(fault,), seed=seed), flight(plan, seed=seed)
-    labelled = label_faults([fault], faulty)
+    labelled = label_faults([fault], faulty, settings.faults)
     return fault, labelled, faulty, clean
 
 
@@ -65,12 +65,24 @@ def test_stuck_elevator_is_logged_constant_while_the_command_moves(flight, drawn
 
 @pytest.mark.parametrize("seed", [1, 2])
 def test_stuck_battery_is_logged_constant_while_the_command_moves(flight, drawn_plan, settings, seed):
-    fault, (label,), faulty, clean = counterfactual(flight, drawn_plan, settings, "battery_stuck", seed)
+    fault, labels, faulty, clean = counterfactual(flight, drawn_plan, settings, "battery_stuck", seed)
     assert_identical_before(faulty, clean, fault.start_s)
     inside = window(faulty, fault.start_s + settings.flight.step_s, fault.end_s)
     assert np.ptp(faulty.slow_column("mass_position")[inside]) == 0.0
     assert np.ptp(faulty.slow_column("mass_position_cmd")[inside]) > 0.005
     assert np.ptp(clean.slow_column("mass_position")[inside]) > 0.005
+    # labelled where the command is away from the stuck battery, stretches closer than the merge gap as one
+    away = np.abs(faulty.slow_column("mass_position_cmd") - faulty.slow_column("mass_position"))
+    away = inside & (away > settings.faults.battery_acting_m)
+    labelled = np.zeros_like(away)
+    for label in labels:
+        assert fault.start_s <= label.label_start_s < label.label_end_s <= fault.end_s
+        span = window(faulty, label.label_start_s, label.label_end_s)
+        assert away[span][0] and away[span][-1]
+        labelled |= span
+    assert labels and not (away & ~labelled).any()
+    for first, second in zip(labels, labels[1:]):
+        assert second.label_start_s - first.label_end_s >= settings.faults.battery_merge_s
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
@@ -123,12 +135,12 @@ def test_bottoming_stops_the_depth_at_the_seafloor_while_the_controller_pushes(f
     assert faulty.slow_column("contact_force")[~window(faulty, fault.start_s, fault.end_s)].max() == 0.0
 
 
-def test_a_seafloor_the_vehicle_never_reaches_is_not_labelled(flight, drawn_plan):
+def test_a_seafloor_the_vehicle_never_reaches_is_not_labelled(flight, drawn_plan, settings):
     plan = drawn_plan(1, 3600.0)
     fault = Fault("bottoming", 600.0, 1800.0, plan.depth_max + 20.0)
     record = flight(plan, faults=(fault,))
     assert record.acting_s == (None,)
-    assert label_faults([fault], record) == ()
+    assert label_faults([fault], record, settings.faults) == ()
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])

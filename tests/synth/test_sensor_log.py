@@ -131,10 +131,9 @@ def test_gaps_silence_every_variable(written, settings):
             inside = (time_s > a + log_settings.jitter_s) & (time_s < b - log_settings.jitter_s)
             assert not inside.any(), path
         # and the gaps keep clear of the labelled faults
-        for fault in truth["faults"]:
-            if fault["labelled"]:
-                assert b + log_settings.gap_fault_clearance_s <= fault["label_start_s"] + 1e-6 \
-                    or fault["label_end_s"] + log_settings.gap_fault_clearance_s <= a + 1e-6
+        for label in (label for fault in truth["faults"] for label in fault["labels"]):
+            assert b + log_settings.gap_fault_clearance_s <= label["start_s"] + 1e-6 \
+                or label["end_s"] + log_settings.gap_fault_clearance_s <= a + 1e-6
 
 
 @pytest.mark.parametrize("seed", [1, 2])
