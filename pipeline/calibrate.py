@@ -18,12 +18,12 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
-import yaml
 from scipy.ndimage import uniform_filter1d
 from scipy.optimize import least_squares
 
 from pipeline.archive.tables import MissionTables
 from pipeline.errors import ConfigError, LrauvFddError
+from pipeline.yaml_file import read_yaml_mapping
 from pipeline.simulate import DEFAULT_FORCED_STATES, ControlSeries, run_segments
 from pipeline.vehicle.config import VehicleConfig
 from pipeline.vehicle.extensions import CATALOGUE, NEUTRAL, ModelExtensions
@@ -61,12 +61,7 @@ def default_settings_path() -> Path:
 def load_calibration_settings(path: str | Path | None = None) -> CalibrationSettings:
     """Read the calibration settings; a missing section or bound is a one-line `ConfigError`."""
     path = Path(path) if path is not None else default_settings_path()
-    try:
-        data = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise ConfigError(path, f"cannot read calibration settings ({exc})") from None
-    if not isinstance(data, dict):
-        raise ConfigError(path, "expected a mapping at the top level")
+    data = read_yaml_mapping(path)
     for section in ("windows", "inputs", "noise_floor", "fit", "bounds", "selection"):
         if not isinstance(data.get(section), dict):
             raise ConfigError(path, f"{section}: missing section")

@@ -16,7 +16,7 @@ import numpy as np
 
 from pipeline.manoeuvres import constant_manoeuvre, yoyo_manoeuvre
 from pipeline.simulate import DEFAULT_FORCED_STATES, simulate, simulate_windows
-from pipeline.vehicle.config import VehicleConfig
+from pipeline.vehicle.config import VehicleConfig, vehicle_for
 from pipeline.vehicle.extensions import CATALOGUE, ModelExtensions
 from pipeline.vehicle.model import STATE_INDEX
 
@@ -64,14 +64,6 @@ def run_demo(vehicle: VehicleConfig) -> None:
     print(f"   ({len(sets)} parameter sets over the 6 h record in one batched call: {elapsed:.3f} s)")
 
 
-def _vehicle_for(name: str | None, default: VehicleConfig) -> VehicleConfig:
-    """``configs/vehicles/<name>.yaml`` when there is one, else the default vehicle."""
-    from pipeline.vehicle.config import load_vehicle_config
-
-    path = default.files[-1].parent / f"{name}.yaml" if name else None
-    return load_vehicle_config(path) if path is not None and path.exists() else default
-
-
 def run_archive_demo(vehicle: VehicleConfig, data_dir: Path) -> None:
     """Synthesise (if absent), ingest and diagnose the demo archive under ``data_dir``; print a summary."""
     from pipeline.archive import discover_logs, ingest_logs, read_tables
@@ -102,7 +94,7 @@ def run_archive_demo(vehicle: VehicleConfig, data_dir: Path) -> None:
         if not summary_path.exists():
             try:
                 tables = read_tables(*table_paths(tables_dir, entry.mission_id))
-                mission_vehicle = _vehicle_for(entry.vehicle, vehicle)
+                mission_vehicle = vehicle_for(entry.vehicle, vehicle)
                 diagnosis = diagnose_mission(tables, mission_vehicle, settings)
             except LrauvFddError as exc:
                 print(f"   {entry.mission_id:40s} error: {exc}")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import hashlib
 import sys
 from pathlib import Path
-from typing import Any, Callable, Iterable
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -33,10 +33,9 @@ from pipeline.classify.pooled import evaluate_classifier, fit_classifier
 from pipeline.classify.registry import load_model, log_classifier, model_columns, ui_command
 from pipeline.classify.residuals import mission_residuals
 from pipeline.classify.settings import ClassifierSettings, load_classifier_settings
-from pipeline.demo import _vehicle_for
 from pipeline.diagnose import diagnose_mission, load_calibrated_model, write_calibrated_model
 from pipeline.errors import LrauvFddError
-from pipeline.vehicle.config import VehicleConfig, default_vehicle_path, load_vehicle_config
+from pipeline.vehicle.config import VehicleConfig, default_vehicle_path, load_vehicle_config, vehicle_for
 from pipeline.vehicle.extensions import ModelExtensions
 
 
@@ -156,7 +155,7 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
                 if not outcome.ok:
                     raise _Failed(outcome.error or f"{entry.path}: ingestion failed")
             tables = read_tables(state_path, control_path)
-            mission_vehicle = _vehicle_for(entry.vehicle, default_vehicle)
+            mission_vehicle = vehicle_for(entry.vehicle, default_vehicle)
             stage = "calibration"
             extensions, document = calibrated_extensions(tables, mission_vehicle, calibration,
                                                          data_dir / "calibration", settings_path=settings_path,
@@ -243,7 +242,7 @@ def score_log(log_path: str | Path, model_uri: str, *, vehicle: str | Path | Non
     raw = read_log(log_path)
     tables = build_tables(raw, faults=[])
     default = load_vehicle_config(vehicle or default_vehicle_path())
-    mission_vehicle = default if vehicle else _vehicle_for(raw.mission.vehicle, default)
+    mission_vehicle = default if vehicle else vehicle_for(raw.mission.vehicle, default)
     calibration_settings = load_calibration_settings()
     if calibration is not None:
         extensions, _ = load_calibrated_model(calibration)

@@ -7,9 +7,9 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
 
-import yaml
 
 from pipeline.errors import ConfigError, LrauvFddError
+from pipeline.yaml_file import read_yaml_mapping
 
 TRANSFORMS = ("identity", "negate", "abs")
 ACTUATOR_INPUTS = ("command", "measured")
@@ -85,12 +85,7 @@ def load_classifier_settings(path: str | Path | None = None) -> ClassifierSettin
         indicator set naming an unknown indicator.
     """
     path = Path(path) if path is not None else default_settings_path()
-    try:
-        data = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise ConfigError(path, f"cannot read classifier settings ({exc})") from None
-    if not isinstance(data, dict):
-        raise ConfigError(path, "expected a mapping at the top level")
+    data = read_yaml_mapping(path)
     residuals = _section(data, "residuals", ("window_s", "restart_every_s", "initial_state_fit_s", "actuator_inputs",
                                              "elevator_rate_deg_s", "mass_position_rate_m_s",
                                              "elevator_limit_deg", "saturation_margin_deg"), path)

@@ -30,11 +30,11 @@ from types import MappingProxyType
 from typing import Any, Mapping, Sequence
 
 import numpy as np
-import yaml
 
 from pipeline.archive.netcdf_log import write_lrauv_nc4
 from pipeline.atomic import atomic_path
 from pipeline.errors import ConfigError, SimulationError
+from pipeline.yaml_file import read_yaml_mapping
 from pipeline.synth.faults import (
     FAULT_KINDS,
     EffectPrior,
@@ -247,16 +247,6 @@ def _fault_settings(data: Any, source: Path) -> FaultSettings:
         raise ConfigError(source, error.problem) from None
 
 
-def _read_yaml(path: Path) -> dict[str, Any]:
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as error:
-        raise ConfigError(path, f"cannot read file ({error.strerror or error})") from None
-    except yaml.YAMLError:
-        raise ConfigError(path, "not valid YAML") from None
-    return _mapping(data, "top level", path)
-
-
 def load_synth_settings(path: str | Path | None = None) -> SynthSettings:
     """Read the synthesiser settings (default ``configs/synth.yaml``).
 
@@ -267,7 +257,7 @@ def load_synth_settings(path: str | Path | None = None) -> SynthSettings:
         rates that are not whole multiples of the step.
     """
     source = Path(path) if path is not None else default_settings_path()
-    data = _read_yaml(source)
+    data = read_yaml_mapping(source)
     sections = ("flight", "plan", "logging", "syslog", "hidden_effects", "faults")
     unknown = sorted(set(data) - set(sections))
     if unknown:
@@ -572,7 +562,7 @@ def load_archive_definition(path: str | Path) -> ArchiveDefinition:
         For a missing or malformed entry, an unknown vehicle, or two missions with the same log name.
     """
     source = Path(path)
-    data = _read_yaml(source)
+    data = read_yaml_mapping(source)
     unknown = sorted(set(data) - {"name", "seed", "settings", "vehicles", "mission_gap_s", "deployments"})
     if unknown:
         raise ConfigError(source, f"unknown top-level key(s) {unknown}")

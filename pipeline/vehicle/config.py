@@ -12,9 +12,8 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
 
-import yaml
-
 from pipeline.errors import ConfigError
+from pipeline.yaml_file import read_yaml_mapping
 from pipeline.vehicle.coefficients import VehicleCoefficients
 
 COEFFICIENT_NAMES: tuple[str, ...] = VehicleCoefficients._fields
@@ -55,18 +54,7 @@ class VehicleConfig:
 
 
 def _read_yaml(path: Path) -> dict[str, Any]:
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ConfigError(path, f"cannot read file ({exc.strerror or exc})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ConfigError(path, f"not valid YAML{where}") from None
-    if not isinstance(data, dict):
-        raise ConfigError(path, "expected a mapping at the top level")
+    data = read_yaml_mapping(path)
     unknown = set(data) - _TOP_LEVEL_KEYS
     if unknown:
         raise ConfigError(path, f"unknown top-level key(s) {sorted(unknown)}")
@@ -151,3 +139,10 @@ def load_vehicle_config(path: str | Path) -> VehicleConfig:
 def default_vehicle_path() -> Path:
     """``configs/vehicles/tethys.yaml`` of this checkout (the project's baseline model)."""
     return Path(__file__).resolve().parents[2] / "configs" / "vehicles" / "tethys.yaml"
+
+
+def vehicle_for(name: str | None, default: VehicleConfig) -> VehicleConfig:
+    """The configuration ``<name>.yaml`` beside ``default``'s file when there is one (a log names its
+    vehicle), else ``default``."""
+    path = default.files[-1].parent / f"{name}.yaml" if name else None
+    return load_vehicle_config(path) if path is not None and path.exists() else default
