@@ -1,17 +1,22 @@
 # Settings of the per-mission calibration and diagnosis (pipeline/calibrate.py, pipeline/diagnose/).
 windows:
-  length_s: 240.0          # multiple-shooting window, as the reference
-  min_length_s: 60.0       # short logs: the window is halved (down to this) until min_windows fit
+  length_s: 60.0           # multiple-shooting window. The reference used 240 s, but open loop a vehicle with
+                           # weak fins is barely stable at speed: over 240 s the simulation's response to input
+                           # and initial-state errors grows, and the fit prefers a more stable model (a lift
+                           # slope of 0.57 came out 0.655 with 240 s, 0.59 with 60 s, on a synthesised mission)
+  min_length_s: 30.0       # short logs: the window is halved (down to this) until min_windows fit
   min_windows: 4           # fewer fitted windows than this and no cause is named (no cross-validation)
   burn_in_s: 8.0           # first seconds of each window left out of the cost (the free initial w and q do the rest)
   min_depth_m: 2.0         # shallower is "at the surface"
   min_speed_m_s: 0.3       # slower and the fin model (and the vehicle) do not fly
   max_abs_pitch_deg: 60.0
   heldout_every: 4         # every 4th usable window is held out of fitting and selection, for the gain
-  max_fit_windows: 60      # at most this many windows (evenly spread) enter the fits, for speed
+  max_fit_s: 14400.0       # the fitted windows (evenly spread) cover at most this much flight [s], for speed
 
 inputs:
   speed_smoothing_s: 10.0  # centred moving average of the logged speed before it is forced (it is noisy)
+  initial_state_smoothing_s: 2.0  # the same for w (from the depth rate) and q, which start each window: the
+                           # free initial states correct them only to first order
 
 noise_floor:               # lower bounds on the estimated measurement noise used as residual weights
   pitch_deg: 0.05

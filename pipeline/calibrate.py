@@ -6,9 +6,14 @@ the measured state at its start (multiple shooting, u, p and φ forced from the 
 extensions are fitted by bounded nonlinear least squares on pitch and depth rate together, each weighted by
 its measurement noise. The Jacobian comes from one batched simulation of all perturbed parameter sets.
 
+The windows are shorter than the reference's (``windows.length_s``, 60 s): a vehicle with weak fins is
+barely stable open loop at speed, and over long windows the simulation's response to errors in the forced
+inputs and initial states grows until the fit prefers a more stable model than the true one.
+
 The heave velocity w is not measured: each window starts from w = (ż + u sin θ) / (cos θ cos φ), the
-kinematic estimate from the measured depth rate, and its first ``burn_in_s`` seconds are left out of the
-cost while any error in that estimate decays.
+kinematic estimate from the measured depth rate (smoothed over ``initial_state_smoothing_s``, as is q),
+its initial w and q are free (`WindowProblem`), and its first ``burn_in_s`` seconds are left out of the
+cost.
 """
 from __future__ import annotations
 
@@ -136,7 +141,8 @@ def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: Calibr
     """Turn a mission's state and control tables into simulator inputs and measured states.
 
     The logged speed is smoothed over ``speed_smoothing_s`` before it is forced (speed through water is
-    the noisiest LRAUV sensor; the reference used the speed command instead). Thrust is the hull drag at
+    the noisiest LRAUV sensor; the reference used the speed command instead); w and q, which only start the
+    windows, over ``initial_state_smoothing_s``. Thrust is the hull drag at
     that speed, the reference's propulsion model; the propeller torque
     acts while the propeller turns; the buoyancy engine enters relative to its median setting (a constant
     departure from neutral is the ``buoyancy_offset`` extension).
@@ -157,7 +163,10 @@ def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: Calibr
     measured[:, U] = fill(smooth_ignoring_gaps(column(state, "u"), smoothing))
     depth_rate = column(state, "depth_rate")
     cos_term = np.cos(measured[:, THETA]) * np.cos(measured[:, PHI])
-    measured[:, W] = fill((depth_rate + measured[:, U] * np.sin(measured[:, THETA])) / cos_term)
+    heave = (depth_rate + measured[:, U] * np.sin(measured[:, THETA])) / cos_term
+    settle = max(1, int(round(settings.inputs["initial_state_smoothing_s"] / dt)))
+    measured[:, W] = fill(smooth_ignoring_gaps(heave, settle))
+    measured[:, Q] = fill(smooth_ignoring_gaps(column(state, "q"), settle))
 
     vc = vehicle.coefficients
     propeller = fill(column(control, "propeller_rate"))
@@ -228,7 +237,7 @@ def tile_windows(data: MissionData, settings: CalibrationSettings, length_s: flo
     there; a run shorter than one window is rejected, under the reason that ended it. Every
     ``heldout_every``-th window is held out (interleaved, so that held-out windows span the same speeds
     and manoeuvres as the fitted ones; with fewer windows than that, the last one is held out); at most
-    ``max_fit_windows`` evenly spread windows are fitted.
+    ``max_fit_s`` of flight in evenly spread windows is fitted.
     """
     win = settings.windows
     length = int(round(length_s / data.controls.dt))
@@ -246,7 +255,7 @@ def tile_windows(data: MissionData, settings: CalibrationSettings, length_s: flo
     if not held.any() and usable_starts.size >= 2:
         held[-1] = True
     fit_starts, heldout_starts = usable_starts[~held], usable_starts[held]
-    cap = int(win["max_fit_windows"])
+    cap = max(1, int(win["max_fit_s"] // length_s))
     if fit_starts.size > cap:
         fit_starts = fit_starts[np.linspace(0, fit_starts.size - 1, cap).round().astype(int)]
     return WindowSelection(length, fit_starts, heldout_starts, rejected)
