@@ -32,19 +32,22 @@ def test_windows_avoid_gaps_faults_and_interleave_heldout(tethys, settings):
     data = mission_data(tables, tethys, settings)
     windows = select_windows(data, settings)
     every = np.sort(np.concatenate([windows.fit_starts, windows.heldout_starts]))
-    assert windows.length == 600
+    length = windows.length
+    assert length == round(settings.windows["length_s"] / data.controls.dt)
     for start in every:
-        block = slice(start, start + windows.length)
+        block = slice(start, start + length)
         assert data.usable[block].all()
-    assert not any(s <= 1020 < s + 600 or s <= 5300 < s + 600 for s in every)
+    assert not any(s <= 1020 < s + length or s <= 5300 < s + length for s in every)
     assert windows.heldout_starts.size == every.size // 4
     assert set(windows.heldout_starts) == set(every[3::4])
 
 
 def test_short_log_gets_shorter_windows_and_no_usable_log_is_an_error(tethys, settings):
-    short = open_loop_tables(tethys, ModelExtensions(), 0.25, seed=2)  # 15 min
-    windows = select_windows(mission_data(short, tethys, settings), settings)
-    assert windows.length < 600 and windows.fit_starts.size >= settings.windows["min_windows"]
+    short = open_loop_tables(tethys, ModelExtensions(), 0.05, seed=2)  # 3 min: too few full-length windows
+    data = mission_data(short, tethys, settings)
+    windows = select_windows(data, settings)
+    assert windows.length < round(settings.windows["length_s"] / data.controls.dt)
+    assert windows.fit_starts.size >= settings.windows["min_windows"]
     shallow = open_loop_tables(tethys, ModelExtensions(), 0.25, seed=2)
     shallow.state["z"] = 0.5
     with pytest.raises(CalibrationError, match="openloop_2: no window of normal flight"):
