@@ -57,7 +57,9 @@ selection:
                            # full width enters every interval through each estimate's sensitivity to a delay
   model_form_fraction: 0.02  # s.d. of the model-form error common to all windows, as a fraction of the
                            # estimate's departure from neutral: on synthesised missions the estimator's
-                           # simplifications (forced smoothed speed, 2.5 Hz controls) bias estimates by up to ~2 %
+                           # simplifications (forced smoothed speed, smoothed initial states, 2.5 Hz controls)
+                           # bias estimates by up to ~3 % (a weak lift slope most); without this allowance 4 of
+                           # 27 hidden-effect draws (3 seeds) fell outside their intervals, with it none
   equivalence_correlation: 0.9
   equivalence_gain_fraction: 0.8   # a swap that keeps this much of the gain is not told apart
 
