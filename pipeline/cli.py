@@ -68,11 +68,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from pipeline.demo import run_archive_demo, run_demo
+    from pipeline.demo import run_demo
 
-    vehicle = load_vehicle_config(args.vehicle)
-    run_demo(vehicle)
-    run_archive_demo(vehicle, args.data)
+    run_demo(load_vehicle_config(args.vehicle))
+    print("\nA whole archive: `lrauv-fdd synth ARCHIVE` then `lrauv-fdd evaluate ARCHIVE`, or the Dagster main job "
+          "(`python -m assets.main_job`, README command one).")
     return 0
 
 
@@ -99,18 +99,21 @@ def _cmd_ingest(args: argparse.Namespace) -> int:
 
 
 def _cmd_diagnose(args: argparse.Namespace) -> int:
-    from pipeline.archive import build_tables, load_fault_catalogue, read_log, read_syslog, syslog_for
+    from pipeline.archive import (build_tables, find_fault_catalogue, load_fault_catalogue, read_log, read_syslog,
+                                  syslog_for)
     from pipeline.calibrate import load_calibration_settings
     from pipeline.diagnose import diagnose_mission, write_calibrated_model
     from pipeline.diagnose.report import write_json, write_report
 
     vehicle = load_vehicle_config(args.vehicle)
     settings = load_calibration_settings(args.settings)
-    faults = load_fault_catalogue(args.faults) if args.faults else []
+    given = load_fault_catalogue(args.faults) if args.faults else None
     results, failed = [], 0
     for path in args.logs:
         try:
             syslog = syslog_for(path)
+            catalogue = next((c for c in map(find_fault_catalogue, Path(path).resolve().parents) if c), None)
+            faults = given if given is not None else (load_fault_catalogue(catalogue) if catalogue else [])
             tables = build_tables(read_log(path), faults=faults,
                                   syslog_labels=read_syslog(syslog) if syslog else None)
             diagnosis = diagnose_mission(tables, vehicle, settings)
@@ -223,7 +226,8 @@ def build_parser() -> argparse.ArgumentParser:
     diag = commands.add_parser("diagnose", help="calibrate and diagnose mission logs: what the model gets wrong, and why")
     diag.add_argument("logs", nargs="+", type=Path, metavar="LOG")
     diag.add_argument("--vehicle", type=Path, default=default_vehicle_path(), help="vehicle YAML")
-    diag.add_argument("--faults", type=Path, help="fault catalogue CSV; catalogued faults are not calibrated on")
+    diag.add_argument("--faults", type=Path, help="fault catalogue CSV; catalogued faults are not calibrated on "
+                                                  "(default: the nearest faults.csv above each log, as in an archive)")
     diag.add_argument("--settings", type=Path, help="calibration settings YAML (default configs/calibration.yaml)")
     diag.add_argument("--json", type=Path, help="write one JSON object per log (a list) to this file")
     diag.add_argument("--report", type=Path, help="folder for the Markdown report, figures and calibrated model")
@@ -257,10 +261,8 @@ def build_parser() -> argparse.ArgumentParser:
                                               "$LRAUV_FDD_MLFLOW_URI)")
     score.set_defaults(handler=_cmd_score)
 
-    demo = commands.add_parser("demo", help="the main job: a demonstration of the model and simulator")
+    demo = commands.add_parser("demo", help="the model and simulator checked against the reference, in seconds")
     demo.add_argument("--vehicle", type=Path, default=default_vehicle_path(), help="vehicle YAML")
-    demo.add_argument("--data", type=Path, default=default_vehicle_path().parents[2] / "data",
-                      help="data folder for the demo archive, tables and reports (default ./data)")
     demo.set_defaults(handler=_cmd_demo)
     return parser
 

@@ -1,22 +1,19 @@
-"""The main job until the Dagster pipeline exists.
+"""``lrauv-fdd demo``: the check of the vehicle model a vehicle engineer makes first.
 
-First a check of the vehicle model a vehicle engineer makes first: that it trims where the reference's
-own simulator trims, how fast a long mission simulates, and how strongly each named model extension moves
-the pitch. Then the archive: the bundled demo archive is synthesised on first run, every mission ingested
-and diagnosed (each step reused when its output exists), and a summary printed per mission.
+That it trims where the reference's own simulator trims, how fast a long mission simulates, and how
+strongly each named model extension moves the pitch. The archive itself goes through `lrauv-fdd evaluate`
+or the Dagster main job (`assets.main_job`).
 """
 from __future__ import annotations
 
-import json
 import math
 import time
-from pathlib import Path
 
 import numpy as np
 
 from pipeline.manoeuvres import constant_manoeuvre, yoyo_manoeuvre
 from pipeline.simulate import DEFAULT_FORCED_STATES, simulate, simulate_windows
-from pipeline.vehicle.config import VehicleConfig, vehicle_for
+from pipeline.vehicle.config import VehicleConfig
 from pipeline.vehicle.extensions import CATALOGUE, ModelExtensions
 from pipeline.vehicle.model import STATE_INDEX
 
@@ -62,51 +59,3 @@ def run_demo(vehicle: VehicleConfig) -> None:
         print(f"   {spec.name:20s} {TYPICAL_SIZE[spec.name]:>6g} {spec.unit:3s}  pitch RMS change "
               f"{np.sqrt(np.mean(diff ** 2)):6.2f} deg, max {np.max(np.abs(diff)):6.2f} deg")
     print(f"   ({len(sets)} parameter sets over the 6 h record in one batched call: {elapsed:.3f} s)")
-
-
-def run_archive_demo(vehicle: VehicleConfig, data_dir: Path) -> None:
-    """Synthesise (if absent), ingest and diagnose the demo archive under ``data_dir``; print a summary."""
-    from pipeline.archive import discover_logs, ingest_logs, read_tables
-    from pipeline.archive.tables import table_paths
-    from pipeline.calibrate import load_calibration_settings
-    from pipeline.diagnose import diagnose_mission, write_calibrated_model
-    from pipeline.diagnose.report import write_report
-    from pipeline.errors import LrauvFddError
-    from pipeline.synth import demo_definition_path, synthesise_archive
-
-    archive, tables_dir, reports = data_dir / "demo_archive", data_dir / "tables", data_dir / "diagnosis"
-    if not (archive / "faults.csv").exists():
-        print(f"\n4. Synthesising the demo archive into {archive} ...", flush=True)
-        synthesise_archive(demo_definition_path(), archive)
-    else:
-        print(f"\n4. Demo archive: {archive} (already synthesised)")
-    entries = discover_logs(archive)
-    missing = [e.path for e in entries if not table_paths(tables_dir, e.mission_id)[1].exists()]
-    if missing:
-        failed = [o for o in ingest_logs(missing, tables_dir, faults_csv=archive / "faults.csv") if not o.ok]
-        for outcome in failed:
-            print(f"   ingest failed: {outcome.error}")
-    settings = load_calibration_settings()
-    print(f"\n5. Diagnosis of {len(entries)} missions (reports in {reports})")
-    print(f"   {'mission':40s} {'vehicle':8s} {'windows':>7s}  {'pitch RMSE before -> after':>26s}  causes named")
-    for entry in entries:
-        summary_path = reports / f"{entry.mission_id}.json"
-        if not summary_path.exists():
-            try:
-                tables = read_tables(*table_paths(tables_dir, entry.mission_id))
-                mission_vehicle = vehicle_for(entry.vehicle, vehicle)
-                diagnosis = diagnose_mission(tables, mission_vehicle, settings)
-            except LrauvFddError as exc:
-                print(f"   {entry.mission_id:40s} error: {exc}")
-                continue
-            write_report(diagnosis, reports)
-            write_calibrated_model(diagnosis, reports, code_version="demo")
-            summary_path.write_text(json.dumps(diagnosis.as_json(), indent=1))
-        d = json.loads(summary_path.read_text())
-        held = d["heldout"]
-        causes = ", ".join(f"{c['name']} {c['estimate']:.3g} {c['unit']}" for c in d["causes"]) or "none"
-        classes = "".join(f" [cannot tell apart: {' ~ '.join(c)}]" for c in d["equivalence_classes"])
-        print(f"   {d['mission']:40s} {entry.vehicle or '?':8s} {d['windows_used']:7d}  "
-              f"{held['pitch_rmse_deg_before']:10.2f} -> {held['pitch_rmse_deg_after']:5.2f} deg       {causes}{classes}",
-              flush=True)
-    print(f"\n   The hidden truth of each mission is in {archive / 'truth'} (never read by the pipeline).")

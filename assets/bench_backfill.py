@@ -1,0 +1,93 @@
+"""Backfill benchmark: N synthesised missions of H hours through every asset, as the main job runs them.
+
+    python -m assets.bench_backfill                      # 24 missions of 6 h (the issue's benchmark)
+    python -m assets.bench_backfill --missions 4 --hours 1
+
+Everything lives in a temporary folder (archive, DAGSTER_HOME with the project's dagster.yaml, store, MLflow
+SQLite); missions alternate between the configured vehicles, with hidden effects drawn from their priors and
+two faults each. Prints the wall time of the backfill (mission runs, ``--workers`` at a time, each with the
+multiprocess executor) and of the pooled run, the per-mission run time, and the peak resident memory of
+this process and of its largest child process.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def synthesise_missions(root: Path, count: int, hours: float, seed: int) -> list[str]:
+    from assets.settings import load_dagster_settings
+    from pipeline.synth import EffectsRequest, FaultRequest, MissionSpec, load_synth_settings, synthesise_mission
+    from pipeline.vehicle.config import load_vehicle_config
+
+    folder = load_dagster_settings().vehicles_folder
+    vehicles = [load_vehicle_config(path) for path in sorted(folder.glob("*.yaml"))]
+    settings = load_synth_settings()
+    streams = np.random.SeedSequence(seed).spawn(count)
+    start_s, gap_s = 1.7e9, 1800.0
+    ids = []
+    for i, stream in enumerate(streams):
+        spec = MissionSpec(vehicles[i % len(vehicles)], start_s, hours * 3600.0, settings,
+                           EffectsRequest(draw_others=True), (FaultRequest("collision"), FaultRequest("elevator_stuck")),
+                           name="Science/benchmark")
+        ids.append(synthesise_mission(spec, root, np.random.default_rng(stream)).mission_id)
+        start_s = spec.end_s + gap_s
+    return ids
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m assets.bench_backfill", description=__doc__.splitlines()[0])
+    parser.add_argument("--missions", type=int, default=24)
+    parser.add_argument("--hours", type=float, default=6.0)
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="mission runs at once")
+    parser.add_argument("--seed", type=int, default=20261213)
+    parser.add_argument("--keep", type=Path, help="work in this folder (kept) instead of a temporary one")
+    args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory(prefix="lrauv-bench-") as tmp:
+        work = args.keep or Path(tmp)
+        work.mkdir(parents=True, exist_ok=True)
+        home = work / "dagster_home"
+        os.environ.update(DAGSTER_HOME=str(home), LRAUV_FDD_ARCHIVE=str(work / "archive"),
+                          LRAUV_FDD_STORE=str(work / "store"), LRAUV_FDD_MLFLOW_URI=f"sqlite:///{work / 'mlflow.db'}")
+        import dagster as dg
+
+        from assets.main_job import materialise, materialise_pooled, prepare_home, register_missions
+        from assets.settings import load_dagster_settings
+
+        prepare_home(load_dagster_settings())
+        started = time.perf_counter()
+        ids = synthesise_missions(work / "archive", args.missions, args.hours, args.seed)
+        synthesis_s = time.perf_counter() - started
+        print(f"synthesised {len(ids)} missions of {args.hours:g} h in {synthesis_s:.0f} s", flush=True)
+        with dg.DagsterInstance.get() as instance:
+            register_missions(instance)
+            started = time.perf_counter()
+            failed = materialise(ids, args.workers)
+            backfill_s = time.perf_counter() - started
+            started = time.perf_counter()
+            pooled_ok = materialise_pooled()
+            pooled_s = time.perf_counter() - started
+            runs = [r for r in instance.get_runs(dg.RunsFilter(job_name="mission_job"))]
+            durations = [r.end_time - r.start_time for r in (instance.get_run_record_by_id(run.run_id) for run in runs)
+                         if r.start_time and r.end_time]
+    own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20  # Linux: kilobytes
+    child = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 2**20
+    print(f"\nbackfill of {len(ids)} missions x {args.hours:g} h, {args.workers} runs at a time: {backfill_s:.0f} s wall "
+          f"({backfill_s / len(ids):.1f} s per mission); failed: {len(failed)}")
+    if durations:
+        print(f"per-mission run: median {statistics.median(durations):.1f} s, max {max(durations):.1f} s")
+    print(f"pooled run: {pooled_s:.0f} s ({'ok' if pooled_ok else 'FAILED'})")
+    print(f"peak memory: this process {own:.2f} GiB, largest child process (a step) {child:.2f} GiB")
+    return 0 if pooled_ok and not failed else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,119 @@
+"""Pooled assets over every materialised mission: the training set, one classifier per indicator set
+(logged and registered in MLflow), and their evaluation with the champion decisions.
+
+Missions registered but not materialised yet are skipped (``allow_missing_partitions``), so a pooled run
+works with one mission, with some missing, and with many.
+"""
+
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import dagster as dg
+import pandas as pd
+
+from assets.checks import classifier_check_result, classifier_check_spec
+from assets.jobs import POOLED_GROUP
+from assets.metadata import encode_png, figures_markdown, markdown_table, one_line_errors
+from assets.mission_assets import DOCUMENTS
+from assets.resources import MlflowResource
+from assets.settings import load_dagster_settings
+
+
+def classifier_asset_name(indicator_set: str) -> str:
+    return f"classifier_{indicator_set}"
+
+
+@dg.asset(group_name=POOLED_GROUP, kinds={"parquet"},
+          ins={"residuals": dg.AssetIn(metadata={"allow_missing_partitions": True})},
+          description="Indicators and labels of every materialised mission, pooled.")
+def training_set(context: dg.AssetExecutionContext, residuals: dict[str, pd.DataFrame] | None) -> dg.Output[pd.DataFrame]:
+    from pipeline.classify import load_classifier_settings, training_set as pooled_training_set
+
+    frames = residuals or {}
+    if not frames:
+        raise dg.Failure(description="training_set: no mission has residuals yet; materialise mission_job first")
+    with one_line_errors("training_set"):
+        training = pooled_training_set([frames[k] for k in sorted(frames)], load_classifier_settings())
+    return dg.Output(training, metadata={
+        "missions": len(frames), "mission ids": ", ".join(sorted(frames)),
+        "fault rows": int(training["fault"].sum()), "fault kinds": ", ".join(
+            sorted(str(k) for k in training.loc[training["fault"].astype(bool), "fault_kind"].unique()))})
+
+
+def _classifier_outs(indicator_sets: list[str]) -> dict[str, dg.AssetOut]:
+    return {classifier_asset_name(s): dg.AssetOut(io_manager_key=DOCUMENTS, kinds={"mlflow", "statsmodels"},
+                                                  description=f"Pooled logistic classifier on the {s} indicators.")
+            for s in indicator_sets}
+
+
+def build_classifiers(indicator_sets: list[str]) -> dg.AssetsDefinition:
+    """One asset per indicator set, fitted in one step so that registry writes to MLflow never overlap."""
+
+    @dg.multi_asset(group_name=POOLED_GROUP, outs=_classifier_outs(indicator_sets), can_subset=True,
+                    check_specs=[classifier_check_spec(classifier_asset_name(s)) for s in indicator_sets])
+    def classifiers(context: dg.AssetExecutionContext, training_set: pd.DataFrame, mlflow: MlflowResource):
+        """Fit, evaluate leave-one-mission-out, log and register each classifier; the champion alias moves
+        to a new version whose AUC is not below the champion's."""
+        from pipeline.classify import evaluate_classifier, fit_classifier, load_classifier_settings, log_classifier
+
+        settings = load_classifier_settings()
+        tolerance = float(settings.mlflow["auc_tolerance"])
+        missions = sorted(training_set["mission"].unique())
+        for indicator_set in indicator_sets:
+            name = classifier_asset_name(indicator_set)
+            if name not in context.op_execution_context.selected_output_names:
+                continue
+            with one_line_errors(name), tempfile.TemporaryDirectory() as tmp:
+                fit = fit_classifier(training_set, indicator_set, settings)
+                evaluation = evaluate_classifier(training_set, indicator_set, settings)
+                run = log_classifier(fit, evaluation, tracking_uri=mlflow.uri(), experiment=mlflow.experiment_name(),
+                                     params={"indicator_set": indicator_set, "missions": len(missions),
+                                             "dagster_run_id": context.run.run_id},
+                                     figures_dir=Path(tmp))
+                figures = {p.name: encode_png(p) for p in sorted(Path(tmp).glob("*.png"))}
+            scores = evaluation.as_json()
+            document = {"indicator_set": indicator_set, "evaluation": scores, "figures": figures,
+                        "missions": missions, "run": {
+                            "run_id": run.run_id, "version": run.version, "champion": bool(run.champion),
+                            "champion_auc_before": run.champion_auc_before, "model_uri": run.model_uri,
+                            "run_url": mlflow.run_url(run.run_url_path)}}
+            yield dg.Output(document, output_name=name, metadata={
+                "AUC (leave-one-mission-out)": float(scores["auc"]), "TPR": float(scores["tpr"]),
+                "FPR": float(scores["fpr"]), "threshold": float(scores["threshold"]),
+                "missions": len(missions), "model version": str(run.version),
+                "champion": bool(run.champion), "model uri": run.model_uri,
+                "MLflow run": dg.MetadataValue.url(mlflow.run_url(run.run_url_path)),
+                "figures": figures_markdown(figures)})
+            yield classifier_check_result(name, float(scores["auc"]), run.champion_auc_before, tolerance)
+
+    return classifiers
+
+
+def build_evaluation(indicator_sets: list[str]) -> dg.AssetsDefinition:
+    """``classifier_evaluation``: every classifier next to the reference's Table 3.4, champions, ROC figures."""
+
+    @dg.asset(group_name=POOLED_GROUP, io_manager_key=DOCUMENTS, kinds={"markdown"},
+              ins={classifier_asset_name(s): dg.AssetIn() for s in indicator_sets},
+              description="ROC, AUC, operating points and champion decisions of every classifier.")
+    def classifier_evaluation(context: dg.AssetExecutionContext, **classifiers: dict[str, Any]) -> dg.Output[dict]:
+        reference = load_dagster_settings().reference_table
+        rows, figures, summary = [], {}, {}
+        for indicator_set in indicator_sets:
+            document = classifiers[classifier_asset_name(indicator_set)]
+            scores, run = document["evaluation"], document["run"]
+            ref = reference.get(indicator_set, {})
+            summary[indicator_set] = {"auc": scores["auc"], "tpr": scores["tpr"], "fpr": scores["fpr"],
+                                      "threshold": scores["threshold"], "per_kind_auc": scores.get("per_kind_auc"),
+                                      "reference_auc": ref.get("auc"), **run}
+            rows.append([indicator_set, f"{scores['auc']:.4f}", f"{ref['auc']:.4f}" if ref else "—",
+                         f"{scores['tpr']:.4f}", f"{scores['fpr']:.4f}", f"{scores['threshold']:.4g}",
+                         f"v{run['version']}", "yes" if run["champion"] else "no", f"[run]({run['run_url']})"])
+            figures.update({f"{indicator_set}: {k}": v for k, v in document["figures"].items()})
+        table = markdown_table(["indicator set", "AUC", "Table 3.4 AUC", "TPR", "FPR", "threshold", "version",
+                                "champion", "MLflow"], rows)
+        return dg.Output({"classifiers": summary, "table_markdown": table}, metadata={
+            "classifiers": dg.MetadataValue.md(table), "figures": figures_markdown(figures),
+            **{f"AUC {s}": float(summary[s]["auc"]) for s in indicator_sets}})
+
+    return classifier_evaluation

@@ -1,0 +1,135 @@
+"""The settings of the code location: ``configs/dagster/settings.yaml`` with environment overrides.
+
+Read when a resource or the main job needs them, never at import time, so that a test (or a cluster) can
+set ``LRAUV_FDD_*`` variables before the first run without reloading modules.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Mapping
+
+from pipeline.errors import ConfigError
+from pipeline.yaml_file import read_yaml_mapping
+
+PROJECT_ROOT = Path(__file__).resolve().parents[1]
+SETTINGS_ENV = "LRAUV_FDD_DAGSTER_SETTINGS"
+LAYOUTS = ("mbari", "flat")
+
+
+@dataclass(frozen=True)
+class DagsterSettings:
+    """The resolved settings: every path absolute, every override applied (see the YAML for meanings)."""
+
+    data_folder: Path
+    archive_root: Path
+    archive_layout: str
+    store_root: str
+    vehicles_folder: Path
+    default_vehicle: str
+    mlflow_tracking_uri: str
+    mlflow_experiment: str
+    mlflow_ui_port: int
+    dagster_home: Path
+    instance_config: Path
+    sensor_interval_s: int
+    nightly_cron: str
+    timezone: str
+    pooled_interval_s: int
+    automation_running: bool
+    code_version: str
+    reference_table: Mapping[str, Mapping[str, float]]
+    heldout_gain_tolerance_deg: float
+    source: Path
+
+
+def default_settings_path() -> Path:
+    return PROJECT_ROOT / "configs" / "dagster" / "settings.yaml"
+
+
+def _section(data: Mapping[str, Any], name: str, keys: tuple[str, ...], path: Path) -> Mapping[str, Any]:
+    section = data.get(name)
+    if not isinstance(section, dict):
+        raise ConfigError(path, f"{name}: missing section")
+    for key in keys:
+        if key not in section:
+            raise ConfigError(path, f"{name}.{key}: missing")
+    return section
+
+
+def _override(section: Mapping[str, Any], key: str, env_key: str = "env") -> Any:
+    """The environment variable named by ``section[env_key]`` if set and not empty, else ``section[key]``."""
+    name = section.get(env_key)
+    value = os.environ.get(str(name)) if name else None
+    return value if value else section[key]
+
+
+def _path(text: str, data_folder: Path | None = None) -> Path:
+    """A path relative to the project root unless absolute, with ``{data}`` filled in."""
+    if data_folder is not None:
+        text = str(text).format(data=data_folder.as_posix())
+    path = Path(text).expanduser()
+    return path if path.is_absolute() else PROJECT_ROOT / path
+
+
+def load_dagster_settings(path: str | Path | None = None) -> DagsterSettings:
+    """Read the settings (``LRAUV_FDD_DAGSTER_SETTINGS`` or ``configs/dagster/settings.yaml``).
+
+    Raises
+    ------
+    ConfigError
+        One line naming the file and the key that is missing or bad.
+    """
+    path = Path(path or os.environ.get(SETTINGS_ENV) or default_settings_path())
+    data = read_yaml_mapping(path)
+    data_section = _section(data, "data", ("folder",), path)
+    archive = _section(data, "archive", ("root", "layout"), path)
+    store = _section(data, "store", ("root",), path)
+    vehicles = _section(data, "vehicles", ("folder", "default"), path)
+    mlflow = _section(data, "mlflow", ("tracking_uri", "experiment", "ui_port"), path)
+    home = _section(data, "dagster_home", ("folder", "instance_config"), path)
+    automation = _section(data, "automation", ("sensor_interval_s", "nightly_cron", "timezone",
+                                               "pooled_interval_s", "default_status"), path)
+    checks = _section(data, "checks", ("heldout_gain_tolerance_deg",), path)
+    if automation["default_status"] not in ("stopped", "running"):
+        raise ConfigError(path, "automation.default_status: expected stopped or running")
+    reference = data.get("reference_table_3_4")
+    if not isinstance(reference, dict):
+        raise ConfigError(path, "reference_table_3_4: missing section")
+    data_folder = _path(_override(data_section, "folder"))
+    layout = str(_override(archive, "layout", "layout_env"))
+    if layout not in LAYOUTS:
+        raise ConfigError(path, f"archive.layout: {layout!r} is not one of {LAYOUTS}")
+    store_root = str(_override(store, "root")).format(data=data_folder.as_posix())
+    if "://" not in store_root:
+        store_root = str(_path(store_root))
+    try:
+        ui_port = int(_override(mlflow, "ui_port", "ui_port_env"))
+        intervals = int(automation["sensor_interval_s"]), int(automation["pooled_interval_s"])
+        tolerance = float(checks["heldout_gain_tolerance_deg"])
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(path, f"expected a number ({exc})") from None
+    return DagsterSettings(
+        data_folder=data_folder,
+        archive_root=_path(_override(archive, "root"), data_folder),
+        archive_layout=layout,
+        store_root=store_root,
+        vehicles_folder=_path(_override(vehicles, "folder")),
+        default_vehicle=str(vehicles["default"]),
+        mlflow_tracking_uri=str(mlflow["tracking_uri"] or ""),
+        mlflow_experiment=str(mlflow["experiment"] or ""),
+        mlflow_ui_port=ui_port,
+        dagster_home=_path(home["folder"], data_folder),
+        instance_config=_path(home["instance_config"]),
+        sensor_interval_s=intervals[0],
+        nightly_cron=str(automation["nightly_cron"]),
+        timezone=str(automation["timezone"]),
+        pooled_interval_s=intervals[1],
+        automation_running=automation["default_status"] == "running",
+        code_version=str(data.get("code_version", "")),
+        reference_table=MappingProxyType({k: MappingProxyType(dict(v)) for k, v in reference.items()}),
+        heldout_gain_tolerance_deg=tolerance,
+        source=path,
+    )
