@@ -13,7 +13,7 @@ from assets.metadata import column_schema, embed_figures, encode_png, figures_ma
 from assets.partitions import missions
 from assets.resources import ArchiveResource, VehiclesResource
 from assets.settings import load_dagster_settings
-from pipeline.archive import METADATA_KEY, MissionTables, build_tables, read_log, read_syslog
+from pipeline.archive import METADATA_KEY, MissionTables, tabulate_log
 from pipeline.archive.tables import sha256_of
 from pipeline.calibrate import extensions_from, load_calibration_settings
 from pipeline.diagnose import diagnose_mission, load_calibrated_model, write_calibrated_model
@@ -52,9 +52,7 @@ def raw_log(context: dg.AssetExecutionContext, archive: ArchiveResource) -> dg.O
 def tables(context: dg.AssetExecutionContext, raw_log: dict[str, Any], archive: ArchiveResource):
     """Read the log, resample it, label faults (catalogue) and syslog CRITICAL lines."""
     with one_line_errors(raw_log["path"]):
-        raw = read_log(raw_log["path"])
-        syslog = read_syslog(raw_log["syslog"]) if raw_log["syslog"] else None
-        built = build_tables(raw, faults=archive.faults(), syslog_labels=syslog)
+        built = tabulate_log(raw_log["path"], faults=archive.faults(), syslog=raw_log["syslog"])
     meta = built.metadata
     for name, frame in (("state", built.state), ("control", built.control)):
         frame.attrs[TABLES_KEY] = meta

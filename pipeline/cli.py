@@ -99,8 +99,7 @@ def _cmd_ingest(args: argparse.Namespace) -> int:
 
 
 def _cmd_diagnose(args: argparse.Namespace) -> int:
-    from pipeline.archive import (build_tables, find_fault_catalogue, load_fault_catalogue, read_log, read_syslog,
-                                  syslog_for)
+    from pipeline.archive import find_fault_catalogue, load_fault_catalogue, tabulate_log
     from pipeline.calibrate import load_calibration_settings
     from pipeline.diagnose import diagnose_mission, write_calibrated_model
     from pipeline.diagnose.report import write_json, write_report
@@ -111,11 +110,9 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
     results, failed = [], 0
     for path in args.logs:
         try:
-            syslog = syslog_for(path)
             catalogue = next((c for c in map(find_fault_catalogue, Path(path).resolve().parents) if c), None)
             faults = given if given is not None else (load_fault_catalogue(catalogue) if catalogue else [])
-            tables = build_tables(read_log(path), faults=faults,
-                                  syslog_labels=read_syslog(syslog) if syslog else None)
+            tables = tabulate_log(path, faults=faults)
             diagnosis = diagnose_mission(tables, vehicle, settings)
         except LrauvFddError as exc:
             print(f"lrauv-fdd: error: {exc}", file=sys.stderr)

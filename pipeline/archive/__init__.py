@@ -18,7 +18,7 @@ from pipeline.archive.discover import (
     read_syslog,
     syslog_for,
 )
-from pipeline.archive.ingest import IngestOutcome, ingest_logs, read_log
+from pipeline.archive.ingest import IngestOutcome, ingest_logs, read_log, tabulate_log
 from pipeline.archive.netcdf_log import write_lrauv_nc4
 from pipeline.archive.tables import (
     CONTROL_UNITS,
@@ -63,6 +63,7 @@ __all__ = [
     "read_syslog",
     "read_tables",
     "syslog_for",
+    "tabulate_log",
     "write_lrauv_nc4",
     "write_tables",
 ]

@@ -1,7 +1,7 @@
 """Orchestration of the archive stage: read any log, build its tables, write them, log by log."""
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,6 +18,7 @@ from pipeline.archive.tables import (
     DEFAULT_GRID_S,
     DEFAULT_MAX_GAP_S,
     DEFAULT_SPEED_PER_PROP_RATE,
+    MissionTables,
     RawLog,
     build_tables,
     check_grid_settings,
@@ -86,6 +87,14 @@ def read_log(path: str | Path, *, vehicle: str | None = None) -> RawLog:
         "not an LRAUV NetCDF4 or unserialize CSV log"
         f" ({path.suffix or 'no suffix'} file starting {head!r})",
     )
+
+
+def tabulate_log(path: str | Path, *, faults: Sequence[FaultInterval] = (),
+                 syslog: str | Path | None = None) -> MissionTables:
+    """One log's tables with the default grid: catalogued ``faults`` and the CRITICAL lines of ``syslog``
+    (default: the syslog beside the log, `syslog_for`) as labels."""
+    syslog = syslog if syslog is not None else syslog_for(path)
+    return build_tables(read_log(path), faults=list(faults), syslog_labels=read_syslog(syslog) if syslog else None)
 
 
 def _ingest_one(
