@@ -187,6 +187,7 @@ def forward_selection(vehicle: VehicleConfig, data: MissionData, starts: np.ndar
     steps: list[SelectionStep] = []
     gains: dict[str, tuple[float, float]] = {}
     # Without enough windows there is no cross-validation, and nothing is named.
+    visited = {frozenset()}
     while problem_all.windows >= settings.windows["min_windows"]:
         candidates = [n for n in all_names if n not in current.fit.names]
         if not candidates or len(current.fit.names) >= sel["max_causes"]:
@@ -217,6 +218,10 @@ def forward_selection(vehicle: VehicleConfig, data: MissionData, starts: np.ndar
         for name in added:
             gains[name] = ((current.cv.pitch_rmse_deg - best.cv.pitch_rmse_deg) / len(added), t)
         current = _drop_redundant(vehicle, data, starts, length, settings, best, steps)
+        # A backward step can undo a forward one (add a, drop b, add b, drop a, ...): a model met before ends it.
+        if frozenset(current.fit.names) in visited:
+            break
+        visited.add(frozenset(current.fit.names))
 
     causes = []
     representation = input_representation_sd(vehicle, data, starts, length, settings, current.fit)
