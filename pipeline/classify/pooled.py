@@ -68,8 +68,13 @@ def _logit(training: pd.DataFrame, columns: tuple[str, ...], settings: Classifie
             kwargs.update(cov_type="cluster", cov_kwds={"groups": groups})
         try:
             results = model.fit(**kwargs)
+            if not np.all(np.isfinite(results.params)):
+                # Newton's steps can blow up on (quasi-)separated data; a quasi-Newton search stays finite
+                results = model.fit(method="lbfgs", **kwargs)
         except np.linalg.LinAlgError as exc:
             raise ClassifyError("logistic fit", f"singular design ({exc}); is an indicator constant?") from None
+        if not np.all(np.isfinite(results.params)):
+            raise ClassifyError("logistic fit", f"coefficients not finite for {list(columns)}")
     return results, tuple(sorted({f"{w.category.__name__}: {w.message}" for w in caught}))
 
 
