@@ -261,6 +261,16 @@ def tile_windows(data: MissionData, settings: CalibrationSettings, length_s: flo
     return WindowSelection(length, fit_starts, heldout_starts, rejected)
 
 
+def initial_state_steps(settings: CalibrationSettings) -> np.ndarray:
+    """One row per free initial state (``fit.free_initial_states``): its perturbation, in state units, in
+    its column of the 12-state vector."""
+    free = settings.fit["free_initial_states"]
+    steps = np.zeros((len(free), len(STATE_NAMES)))
+    for i, name in enumerate(free):
+        steps[i, STATE_INDEX[name]] = settings.fit["initial_state_step"][name]
+    return steps
+
+
 def extensions_from(names: Sequence[str], values: Sequence[float], base: ModelExtensions = NEUTRAL) -> ModelExtensions:
     """``base`` with the named extensions set to ``values``."""
     changes = dict(zip(names, (float(v) for v in values)))
@@ -297,10 +307,7 @@ class WindowProblem:
         self.upper = np.array([settings.bound(n)[1] for n in self.names], dtype=float)
         per_window = 2 * self.scored.size
         self.rows = [slice(k * per_window, (k + 1) * per_window) for k in range(self.starts.size)]
-        free = settings.fit["free_initial_states"]
-        self.initial_steps = np.zeros((len(free), len(STATE_NAMES)))
-        for i, state_name in enumerate(free):
-            self.initial_steps[i, STATE_INDEX[state_name]] = settings.fit["initial_state_step"][state_name]
+        self.initial_steps = initial_state_steps(settings)
         self._point: tuple[bytes, np.ndarray, np.ndarray] | None = None
         self._jacobian: tuple[bytes, np.ndarray, np.ndarray] | None = None
 

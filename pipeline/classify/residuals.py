@@ -26,13 +26,14 @@ import numpy as np
 import pandas as pd
 
 from pipeline.archive.tables import MissionTables
-from pipeline.calibrate import CalibrationSettings, MissionData, kinematic_depth_rate, mission_data
+from pipeline.calibrate import (CalibrationSettings, MissionData, initial_state_steps, kinematic_depth_rate,
+                                mission_data)
 from pipeline.classify.settings import ClassifierSettings, load_classifier_settings
 from pipeline.jit import kernel
 from pipeline.simulate import DEFAULT_FORCED_STATES, run_segments
 from pipeline.vehicle.config import VehicleConfig
 from pipeline.vehicle.extensions import ModelExtensions
-from pipeline.vehicle.model import STATE_INDEX, STATE_NAMES
+from pipeline.vehicle.model import STATE_INDEX
 
 THETA, Z = STATE_INDEX["theta"], STATE_INDEX["z"]
 RESIDUAL_COLUMNS = ("mission", "time", "depth_m", "depth_rate_m_s", "pitch_deg", "pitch_sim_deg",
@@ -181,10 +182,8 @@ def _settled_initial_states(vehicle: VehicleConfig, data: MissionData, extension
     and depth rate (weighted by their noise, as the calibration) settles it. Only the first seconds enter,
     so a fault later in the window is not fitted away.
     """
+    steps = initial_state_steps(settings)
     free = settings.fit["free_initial_states"]
-    steps = np.zeros((len(free), len(STATE_NAMES)))
-    for i, name in enumerate(free):
-        steps[i, STATE_INDEX[name]] = settings.fit["initial_state_step"][name]
     fitted = max(2, int(round(classifier.residuals["initial_state_fit_s"] / data.controls.dt)))
     head = np.minimum(lengths, fitted)
     x0 = data.measured[starts]
