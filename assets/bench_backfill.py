@@ -1,6 +1,6 @@
 """Backfill benchmark: N synthesised missions of H hours through every asset, as the main job runs them.
 
-    python -m assets.bench_backfill                      # 24 missions of 6 h (the issue's benchmark)
+    python -m assets.bench_backfill                      # 24 missions of 6 h (the backfill benchmark)
     python -m assets.bench_backfill --missions 4 --hours 1
 
 Everything lives in a temporary folder (archive, DAGSTER_HOME with the project's dagster.yaml, store, MLflow
@@ -62,13 +62,14 @@ def main(argv: list[str] | None = None) -> int:
         from assets.main_job import materialise, materialise_pooled, prepare_home, register_missions
         from assets.settings import load_dagster_settings
 
-        prepare_home(load_dagster_settings())
+        settings = load_dagster_settings()
+        prepare_home(settings)
         started = time.perf_counter()
         ids = synthesise_missions(work / "archive", args.missions, args.hours, args.seed)
         synthesis_s = time.perf_counter() - started
         print(f"synthesised {len(ids)} missions of {args.hours:g} h in {synthesis_s:.0f} s", flush=True)
         with dg.DagsterInstance.get() as instance:
-            register_missions(instance)
+            register_missions(instance, settings)
             started = time.perf_counter()
             failed = materialise(ids, args.workers)
             backfill_s = time.perf_counter() - started

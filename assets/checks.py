@@ -4,20 +4,21 @@ a classifier's AUC not below the champion's it challenged."""
 import math
 import warnings
 from contextlib import contextmanager
-from typing import Any, Iterator, Mapping
+from typing import Iterator, Mapping
 
 import dagster as dg
 import numpy as np
 import pandas as pd
 
 from assets.partitions import missions
-from pipeline.archive import CONTROL_UNITS, METADATA_KEY, STATE_UNITS
-from pipeline.calibrate import CalibrationSettings
+from pipeline.archive import CONTROL_UNITS, METADATA_NAME, STATE_UNITS
+from pipeline.calibration_settings import CalibrationSettings
+from pipeline.diagnose import Diagnosis
 
 @contextmanager
 def _partitioned_checks():
     """Checks partitioned like their asset are "preview" in Dagster 1.13: without a partitions_def a check of a
-    per-mission asset would load every mission (shared/notes/dagster-mlflow.md), so we use it, quietly."""
+    per-mission asset would load every mission, so we use it, quietly."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", dg.PreviewWarning)
         yield
@@ -35,7 +36,7 @@ def table_schema_result(frame: pd.DataFrame, table: str, units: Mapping[str, str
     extra = [c for c in frame.columns if c not in units]
     if missing or extra:
         problems.append(f"columns missing {missing}, unexpected {extra}")
-    metadata = frame.attrs.get(METADATA_KEY.decode(), {})
+    metadata = frame.attrs.get(METADATA_NAME, {})
     recorded = metadata.get("units", {}).get(table)
     if recorded != dict(units):
         problems.append(f"recorded units {recorded} differ from {dict(units)}")
@@ -68,23 +69,22 @@ def calibration_check_specs() -> list[dg.AssetCheckSpec]:
                                   description="Held-out pitch RMSE after calibration not above the baseline's.")]
 
 
-def calibration_check_results(summary: Mapping[str, Any], settings: CalibrationSettings,
+def calibration_check_results(diagnosis: Diagnosis, settings: CalibrationSettings,
                               tolerance_deg: float) -> Iterator[dg.AssetCheckResult]:
-    """The two calibration checks from a diagnosis summary (`Diagnosis.as_json`)."""
+    """The two calibration checks of a diagnosis."""
     on_bound, not_finite = [], []
-    for cause in summary["causes"]:
-        value = float(cause["estimate"])
-        low, high = settings.bound(cause["name"])
-        if not math.isfinite(value):
-            not_finite.append(cause["name"])
-        elif min(value - low, high - value) <= BOUND_TOLERANCE * (high - low):
-            on_bound.append(cause["name"])
-    not_finite += [k for k, v in summary["parameters"].items() if not math.isfinite(float(v))]
-    held = summary["heldout"]
-    before, after = float(held["pitch_rmse_deg_before"]), float(held["pitch_rmse_deg_after"])
-    converged = not on_bound and not not_finite and summary["windows_used"] > 0 and math.isfinite(after)
+    for cause in diagnosis.causes:
+        low, high = settings.bound(cause.name)
+        if not math.isfinite(cause.estimate):
+            not_finite.append(cause.name)
+        elif min(cause.estimate - low, high - cause.estimate) <= BOUND_TOLERANCE * (high - low):
+            on_bound.append(cause.name)
+    not_finite += [k for k, v in diagnosis.extensions.as_dict().items() if not math.isfinite(v)]
+    before, after = diagnosis.heldout_before.pitch_rmse_deg, diagnosis.heldout_after.pitch_rmse_deg
+    windows_used = diagnosis.fit_windows + diagnosis.heldout_windows
+    converged = not on_bound and not not_finite and windows_used > 0 and math.isfinite(after)
     yield dg.AssetCheckResult(check_name=CONVERGED, asset_key="calibration", passed=converged, metadata={
-        "windows used": summary["windows_used"], "on a bound": ", ".join(on_bound) or "none",
+        "windows used": windows_used, "on a bound": ", ".join(on_bound) or "none",
         "not finite": ", ".join(not_finite) or "none"})
     gain = before - after
     yield dg.AssetCheckResult(check_name=GAIN, asset_key="calibration", passed=bool(gain >= -tolerance_deg),

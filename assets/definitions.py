@@ -1,11 +1,15 @@
-"""The Dagster code location: one `Definitions` object, ``defs``, loaded by ``workspace.yaml``.
+"""The Dagster code location: one `Definitions`, built by ``defs`` when the location loads (``workspace.yaml``).
 
 Per-mission assets are partitioned by `assets.partitions.missions`; pooled assets read every materialised
-partition. Resources and the IO manager resolve their settings (``configs/dagster/settings.yaml`` and the
-``LRAUV_FDD_*`` environment variables) when a run starts. Runs use the multiprocess executor, one process per
-core, forked from a server that has this module (dagster, pandas, the pipeline) imported already: a step then
-starts in about a second instead of four (numba still loads its cache, compiled once, in each step).
+partition. The settings (``configs/dagster/settings.yaml`` and the ``LRAUV_FDD_*`` environment variables)
+are read when the definitions are built, never at import, so a test or a cluster sets its environment
+first. Runs use the multiprocess executor, one process per core, forked from a server that has this module
+(dagster, pandas, the pipeline) imported already: a step then starts in about a second instead of four
+(numba still loads its cache, compiled once, in each step).
 """
+import os
+from typing import Any
+
 import dagster as dg
 
 from assets import checks, mission_assets
@@ -15,29 +19,48 @@ from assets.pooled_assets import build_classifiers, build_evaluation, training_s
 from assets.resources import ArchiveResource, MlflowResource, VehiclesResource
 from assets.schedules import build_schedule
 from assets.sensors import build_sensors
-from assets.settings import load_dagster_settings
+from assets.settings import DagsterSettings, load_dagster_settings
 from pipeline.classify import load_classifier_settings
 
-_settings = load_dagster_settings()
-_indicator_sets = list(load_classifier_settings().indicator_sets)
 
-RESOURCES = {
-    "io_manager": MissionStoreIOManager(format="parquet"),
-    "document_io_manager": MissionStoreIOManager(format="json"),
-    "archive": ArchiveResource(),
-    "vehicles": VehiclesResource(),
-    "mlflow": MlflowResource(),
-}
+def build_resources(settings: DagsterSettings) -> dict[str, Any]:
+    """The resources of the code location, from the resolved settings; what the environment set is passed
+    as ``dg.EnvVar`` (`DagsterSettings.environment`)."""
+    classifier = load_classifier_settings()
 
-defs = dg.Definitions(
-    assets=[mission_assets.raw_log, mission_assets.tables, mission_assets.calibration_and_diagnosis,
-            mission_assets.simulated_pitch_and_residuals, training_set, build_classifiers(_indicator_sets),
-            build_evaluation(_indicator_sets)],
-    asset_checks=[checks.state_table_schema, checks.control_table_schema],
-    jobs=[mission_job, pooled_job],
-    sensors=build_sensors(_settings),
-    schedules=[build_schedule(_settings)],
-    resources=RESOURCES,
-    executor=dg.multiprocess_executor.configured(
-        {"start_method": {"forkserver": {"preload_modules": ["assets.definitions"]}}}),
-)
+    def value(name: str, resolved: Any) -> Any:
+        env = settings.environment.get(name)
+        return dg.EnvVar(env) if env else resolved
+
+    mlflow_env = classifier.mlflow.tracking_uri_env
+    tracking_uri = settings.mlflow_tracking_uri or (
+        dg.EnvVar(mlflow_env) if os.environ.get(mlflow_env) else classifier.tracking_uri())
+    return {
+        "io_manager": MissionStoreIOManager(root=value("store_root", settings.store_root), format="parquet"),
+        "document_io_manager": MissionStoreIOManager(root=value("store_root", settings.store_root), format="json"),
+        "archive": ArchiveResource(root=value("archive_root", str(settings.archive_root)),
+                                   layout=value("archive_layout", settings.archive_layout)),
+        "vehicles": VehiclesResource(folder=value("vehicles_folder", str(settings.vehicles_folder)),
+                                     default=settings.default_vehicle),
+        "mlflow": MlflowResource(tracking_uri=tracking_uri,
+                                 experiment=settings.mlflow_experiment or classifier.mlflow.experiment,
+                                 ui_url=f"http://127.0.0.1:{settings.mlflow_ui_port}"),
+    }
+
+
+@dg.definitions
+def defs() -> dg.Definitions:
+    settings = load_dagster_settings()
+    indicator_sets = list(load_classifier_settings().indicator_sets)
+    return dg.Definitions(
+        assets=[mission_assets.raw_log, mission_assets.tables, mission_assets.calibration_and_diagnosis,
+                mission_assets.simulated_pitch_and_residuals, training_set, build_classifiers(indicator_sets),
+                build_evaluation(indicator_sets)],
+        asset_checks=[checks.state_table_schema, checks.control_table_schema],
+        jobs=[mission_job, pooled_job],
+        sensors=build_sensors(settings),
+        schedules=[build_schedule(settings)],
+        resources=build_resources(settings),
+        executor=dg.multiprocess_executor.configured(
+            {"start_method": {"forkserver": {"preload_modules": ["assets.definitions"]}}}),
+    )

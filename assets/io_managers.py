@@ -1,22 +1,27 @@
 """One IO manager for every per-mission and pooled asset: files under a UPath root (a folder or an object store).
 
 Layout ``<root>/<asset>/<mission>.parquet`` for partitioned assets and ``<root>/<asset>.parquet`` for pooled
-ones; documents (dicts: the log reference, the calibration, the diagnosis, the classifiers) are ``.json``
-beside them. DataFrames keep their ``attrs`` (the mission metadata of the tables) in the Parquet schema.
+ones; documents (the log identity, the calibration, the diagnosis, the classifiers) are ``.json`` beside them.
+DataFrames keep their mission metadata as the command line's tables do (`pipeline.archive.store`); a typed
+document (`pipeline.calibration.Calibration`, `pipeline.archive.LogIdentity`) is written in its document form
+and read back as the type the consuming asset's argument names.
 Local writes go through `pipeline.atomic.atomic_path`; an object store's single PUT is atomic by itself.
 """
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
+from pathlib import Path
 from typing import Any
 
 import dagster as dg
 import pandas as pd
 from upath import UPath
 
-from assets.settings import load_dagster_settings
+from pipeline.archive import LogIdentity, read_frame, write_frame
 from pipeline.atomic import atomic_path
+from pipeline.calibration import Calibration
 
 LOCAL_PROTOCOLS = ("", "file", "local")
 FORMATS = {"parquet": ".parquet", "json": ".json"}
@@ -36,17 +41,23 @@ class MissionStore(dg.UPathIOManager):
             if not isinstance(obj, pd.DataFrame):
                 raise TypeError(f"{context.asset_key.to_user_string()}: the Parquet store takes DataFrames, "
                                 f"not {type(obj).__name__}")
-            obj.to_parquet(buffer, index=False)
+            write_frame(obj, buffer)
         else:
-            buffer.write(json.dumps(obj, indent=1, default=_jsonable).encode())
+            buffer.write(json.dumps(_document(obj), indent=1, default=_jsonable).encode())
         _write_bytes(path, buffer.getvalue())
 
     def load_from_path(self, context: dg.InputContext, path: UPath) -> Any:
         with path.open("rb") as handle:
             data = handle.read()
         if self.format == "parquet":
-            return pd.read_parquet(io.BytesIO(data))
-        return json.loads(data)
+            return read_frame(io.BytesIO(data), str(path))
+        document = json.loads(data)
+        kind = context.dagster_type.typing_type
+        if kind is Calibration:
+            return Calibration.from_dict(document, str(path))
+        if kind is LogIdentity:
+            return _log_identity(document)
+        return document
 
     def load_partitions(self, context: dg.InputContext) -> Any:
         """A per-mission input gets its own mission's object; a pooled input always ``{mission: object}``
@@ -84,6 +95,20 @@ def _write_bytes(path: UPath, data: bytes) -> None:
         path.write_bytes(data)
 
 
+def _document(obj: Any) -> Any:
+    """The JSON form of a typed document; plain documents as they are."""
+    if isinstance(obj, Calibration):
+        return obj.to_dict()
+    if isinstance(obj, LogIdentity):
+        return {**dataclasses.asdict(obj), "path": str(obj.path), "syslog": str(obj.syslog) if obj.syslog else None}
+    return obj
+
+
+def _log_identity(document: dict[str, Any]) -> LogIdentity:
+    return LogIdentity(**{**document, "path": Path(document["path"]),
+                          "syslog": Path(document["syslog"]) if document["syslog"] else None})
+
+
 def _jsonable(value: Any) -> Any:
     """numpy scalars and arrays, paths: what the pipeline's documents may hold besides plain types."""
     if hasattr(value, "tolist"):
@@ -92,12 +117,12 @@ def _jsonable(value: Any) -> Any:
 
 
 class MissionStoreIOManager(dg.ConfigurableIOManagerFactory):
-    """The store, rooted at ``root`` (a UPath URL or folder; empty: ``store.root`` of the settings)."""
+    """The store, rooted at ``root`` (a UPath URL or folder)."""
 
-    root: str = ""
+    root: str
     format: str = "parquet"
 
     def create_io_manager(self, context: dg.InitResourceContext) -> MissionStore:
         if self.format not in FORMATS:
             raise dg.Failure(f"MissionStoreIOManager.format: {self.format!r} is not one of {sorted(FORMATS)}")
-        return MissionStore(UPath(self.root or load_dagster_settings().store_root), self.format)
+        return MissionStore(UPath(self.root), self.format)

@@ -37,13 +37,13 @@ def mission_job_definition() -> dg.JobDefinition:
     """The per-mission job, reconstructable by the multiprocess executor's subprocesses."""
     from assets.definitions import defs
 
-    return defs.resolve_job_def("mission_job")
+    return defs().resolve_job_def("mission_job")
 
 
 def pooled_job_definition() -> dg.JobDefinition:
     from assets.definitions import defs
 
-    return defs.resolve_job_def("pooled_job")
+    return defs().resolve_job_def("pooled_job")
 
 
 def prepare_home(settings: DagsterSettings) -> Path:
@@ -68,12 +68,18 @@ def ensure_archive(settings: DagsterSettings) -> None:
     synthesise_archive(demo_definition_path(), root)
 
 
-def register_missions(instance: dg.DagsterInstance) -> list[str]:
+def configured(settings: DagsterSettings, name: str) -> dg.ConfigurableResource:
+    """One resource of the code location with its configuration resolved, for use outside a run."""
+    from assets.definitions import build_resources
+
+    return build_resources(settings)[name].process_config_and_initialize()
+
+
+def register_missions(instance: dg.DagsterInstance, settings: DagsterSettings) -> list[str]:
     """Add a partition for every log not registered yet (what the archive sensor does on its tick)."""
-    from assets.resources import ArchiveResource
     from assets.sensors import archive_requests
 
-    result = archive_requests(instance, ArchiveResource())
+    result = archive_requests(instance, configured(settings, "archive"))
     if isinstance(result, dg.SensorResult):
         for request in result.dynamic_partitions_requests or []:
             instance.add_dynamic_partitions(request.partitions_def_name, list(request.partition_keys))
@@ -161,7 +167,6 @@ def latest_metadata(instance: dg.DagsterInstance, asset: str, partition: str | N
 
 def print_summary(instance: dg.DagsterInstance, missions: Sequence[str], settings: DagsterSettings) -> None:
     from assets.pooled_assets import classifier_asset_name
-    from assets.resources import MlflowResource
     from pipeline.classify import load_classifier_settings, ui_command
 
     print("\nPer mission (diagnosis; held-out pitch RMSE before -> after):")
@@ -185,10 +190,10 @@ def print_summary(instance: dg.DagsterInstance, missions: Sequence[str], setting
         print(f"   {indicator_set:14s} {meta['AUC (leave-one-mission-out)']:7.4f} "
               f"{'—' if reference is None else f'{reference:.4f}':>9s} {meta['TPR']:7.4f} {meta['FPR']:7.4f} "
               f"{'v' + str(meta['model version']):>8s}  {'yes' if meta['champion'] else 'no'}")
-    mlflow = MlflowResource()
+    mlflow = configured(settings, "mlflow")
     print("\nOpen the UIs:")
     print(f"   Dagster: DAGSTER_HOME={os.environ['DAGSTER_HOME']} .venv/bin/dagster dev -w workspace.yaml")
-    print(f"   MLflow:  .venv/bin/{ui_command(mlflow.uri())} --port {settings.mlflow_ui_port}")
+    print(f"   MLflow:  .venv/bin/{ui_command(mlflow.tracking_uri)} --port {settings.mlflow_ui_port}")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -203,7 +208,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"DAGSTER_HOME: {home}", flush=True)
         ensure_archive(settings)
         with dg.DagsterInstance.get() as instance:
-            missions = register_missions(instance)
+            missions = register_missions(instance, settings)
             from assets.schedules import unmaterialised_missions
 
             todo = unmaterialised_missions(instance)

@@ -55,22 +55,23 @@ def build_classifiers(indicator_sets: list[str]) -> dg.AssetsDefinition:
     def classifiers(context: dg.AssetExecutionContext, training_set: pd.DataFrame, mlflow: MlflowResource):
         """Fit, evaluate leave-one-mission-out, log and register each classifier; the champion alias moves
         to a new version whose AUC is not below the champion's."""
-        from pipeline.classify import evaluate_classifier, fit_classifier, load_classifier_settings, log_classifier
+        from pipeline.classify import load_classifier_settings
+        from pipeline.runner import pooled_classifier
 
         settings = load_classifier_settings()
-        tolerance = float(settings.mlflow["auc_tolerance"])
+        tolerance = float(settings.mlflow.auc_tolerance)
         missions = sorted(training_set["mission"].unique())
         for indicator_set in indicator_sets:
             name = classifier_asset_name(indicator_set)
             if name not in context.op_execution_context.selected_output_names:
                 continue
             with one_line_errors(name), tempfile.TemporaryDirectory() as tmp:
-                fit = fit_classifier(training_set, indicator_set, settings)
-                evaluation = evaluate_classifier(training_set, indicator_set, settings)
-                run = log_classifier(fit, evaluation, tracking_uri=mlflow.uri(), experiment=mlflow.experiment_name(),
-                                     params={"indicator_set": indicator_set, "missions": len(missions),
-                                             "dagster_run_id": context.run.run_id},
-                                     figures_dir=Path(tmp))
+                pooled = pooled_classifier(training_set, indicator_set, settings, tracking_uri=mlflow.tracking_uri,
+                                           experiment=mlflow.experiment,
+                                           params={"indicator_set": indicator_set, "missions": len(missions),
+                                                   "dagster_run_id": context.run.run_id},
+                                           figures_dir=Path(tmp))
+                evaluation, run = pooled.evaluation, pooled.run
                 figures = {p.name: encode_png(p) for p in sorted(Path(tmp).glob("*.png"))}
             scores = evaluation.as_json()
             document = {"indicator_set": indicator_set, "evaluation": scores, "figures": figures,

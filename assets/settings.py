@@ -11,10 +11,10 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
 
+from pipeline.package import config_path, configs_folder
 from pipeline.errors import ConfigError
 from pipeline.yaml_file import read_yaml_mapping
 
-PROJECT_ROOT = Path(__file__).resolve().parents[1]
 SETTINGS_ENV = "LRAUV_FDD_DAGSTER_SETTINGS"
 LAYOUTS = ("mbari", "flat")
 
@@ -43,10 +43,13 @@ class DagsterSettings:
     reference_table: Mapping[str, Mapping[str, float]]
     heldout_gain_tolerance_deg: float
     source: Path
+    environment: Mapping[str, str]
+    """Setting name → the environment variable that set it, for the settings the environment overrides
+    with a value used as it stands (absolute paths, URLs, names), which resources then take as ``dg.EnvVar``."""
 
 
 def default_settings_path() -> Path:
-    return PROJECT_ROOT / "configs" / "dagster" / "settings.yaml"
+    return config_path("dagster", "settings.yaml")
 
 
 def _section(data: Mapping[str, Any], name: str, keys: tuple[str, ...], path: Path) -> Mapping[str, Any]:
@@ -67,11 +70,13 @@ def _override(section: Mapping[str, Any], key: str, env_key: str = "env") -> Any
 
 
 def _path(text: str, data_folder: Path | None = None) -> Path:
-    """A path relative to the project root unless absolute, with ``{data}`` filled in."""
+    """A path relative to the working directory unless absolute, with ``{configs}`` (the shipped settings
+    folder) and ``{data}`` filled in."""
+    fields = {"configs": configs_folder().as_posix()}
     if data_folder is not None:
-        text = str(text).format(data=data_folder.as_posix())
-    path = Path(text).expanduser()
-    return path if path.is_absolute() else PROJECT_ROOT / path
+        fields["data"] = data_folder.as_posix()
+    path = Path(str(text).format(**fields)).expanduser()
+    return path if path.is_absolute() else Path.cwd() / path
 
 
 def load_dagster_settings(path: str | Path | None = None) -> DagsterSettings:
@@ -98,6 +103,9 @@ def load_dagster_settings(path: str | Path | None = None) -> DagsterSettings:
     reference = data.get("reference_table_3_4")
     if not isinstance(reference, dict):
         raise ConfigError(path, "reference_table_3_4: missing section")
+    environment = {name: str(section[key]) for name, section, key in (
+        ("archive_root", archive, "env"), ("archive_layout", archive, "layout_env"), ("store_root", store, "env"),
+        ("vehicles_folder", vehicles, "env")) if section.get(key) and os.environ.get(str(section[key]))}
     data_folder = _path(_override(data_section, "folder"))
     layout = str(_override(archive, "layout", "layout_env"))
     if layout not in LAYOUTS:
@@ -111,6 +119,9 @@ def load_dagster_settings(path: str | Path | None = None) -> DagsterSettings:
         tolerance = float(checks["heldout_gain_tolerance_deg"])
     except (TypeError, ValueError) as exc:
         raise ConfigError(path, f"expected a number ({exc})") from None
+    resolved = {"archive_root": str(_path(_override(archive, "root"), data_folder)), "archive_layout": layout,
+                "store_root": store_root, "vehicles_folder": str(_path(_override(vehicles, "folder")))}
+    environment = {name: env for name, env in environment.items() if os.environ[env] == resolved[name]}
     return DagsterSettings(
         data_folder=data_folder,
         archive_root=_path(_override(archive, "root"), data_folder),
@@ -132,4 +143,5 @@ def load_dagster_settings(path: str | Path | None = None) -> DagsterSettings:
         reference_table=MappingProxyType({k: MappingProxyType(dict(v)) for k, v in reference.items()}),
         heldout_gain_tolerance_deg=tolerance,
         source=path,
+        environment=MappingProxyType(environment),
     )

@@ -9,14 +9,11 @@ residuals:
   initial_state_fit_s: 30.0  # each window's free initial w and q are fitted to its first seconds [s]
   # The simulation is driven by the actuator *commands* (the reference's simulator "responds directly to the
   # control loop actuator commands", §4): a jammed elevator or battery then shows as a residual, which it cannot
-  # when the logged (jammed) position drives the model. Each command passes through a servo of the rate below
-  # (clipped to the elevator travel); where a command is not logged the measured position is used.
+  # when the logged (jammed) position drives the model. Each command passes through the vehicle's servo
+  # (elevator_rate, elevator_limit, mass_position_rate in configs/vehicles/); where a command is not logged the
+  # measured position is used.
   actuator_inputs: command # command | measured
-  elevator_rate_deg_s: 10.0      # elevator servo slew rate [deg/s] (Tethys-class fin servo)
-  mass_position_rate_m_s: 0.001  # battery (mass shifter) slew rate [m/s]
-  elevator_limit_deg: 15.0 # elevator servo travel [deg]: the vehicle configurations hold the fin stall angle
-                           # (30 deg) but not the servo limit; 15 deg as the synthesiser's elevator_limit_deg
-  saturation_margin_deg: 0.5   # |elevator| within this of the limit counts as saturated [deg]
+  saturation_margin_deg: 0.5   # |elevator| within this of the vehicle's elevator_limit counts as saturated [deg]
 
 indicators:                # name: a column of the residual frame and a transform (identity, negate, abs)
   negative_pitch_deg: {column: pitch_deg, transform: negate}          # §3.1: negative pitch angle
@@ -44,7 +41,7 @@ evaluation:
 mlflow:
   experiment: lrauv-fault-detection
   model_name: "lrauv-fault-{indicator_set}"
-  tracking_uri: "sqlite:///{project}/data/mlflow/mlflow.db"   # {project}: this checkout
+  tracking_uri: "sqlite:///{cwd}/data/mlflow/mlflow.db"       # {cwd}: the working directory
   tracking_uri_env: LRAUV_FDD_MLFLOW_URI                       # overrides tracking_uri when set
   champion_alias: champion
   challenger_tag: challenger

@@ -1,4 +1,4 @@
-# The bundled demo archive: `lrauv-fdd synth` writes it (pipeline/synth/archive.py, synthesise_archive).
+# The bundled demo archive: `lrauv-fdd synth` writes it (pipeline/synth/definition.py, synthesise_archive).
 #
 # Twelve yo-yo missions of 2-4 h on two vehicles, every fault kind and every hidden effect at least once,
 # some missions without any. Paths are relative to this file. Per mission:

@@ -1,6 +1,7 @@
 # Settings of the mission synthesiser (pipeline/synth): controller, sensors, logging, fault and hidden-effect
 # ranges. Units: SI unless a key ends in _deg (degrees, degrees/s, degrees per metre: converted to radians on
 # loading). Values are this project's choices for a plausible Tethys-class yo-yo, not MBARI's settings.
+# The servo rates and travels and the propeller advance belong to the vehicle (configs/vehicles/*.yaml).
 
 flight:
   step_s: 0.1                 # fine integration and control step [s]
@@ -17,26 +18,18 @@ flight:
     pitch_ki: 0.05                    # [rad/(rad s)]
     pitch_kd: 1.0                     # elevator per pitch rate [rad/(rad/s)]
     pitch_integral_limit: 2.0         # [rad s]
-    elevator_limit_deg: 15.0          # servo angle limit [deg]
-    elevator_rate_deg: 10.0           # servo rate limit [deg/s]
     elevator_quantum_deg: 0.02        # encoder resolution of the servo report [deg]
     trim_gain: 0.0003                 # battery trim rate per low-passed elevator [m/(rad s)]
     trim_filter_time: 300.0           # low-pass of the elevator seen by the trim [s]
     mass_pitch_feedforward: -0.02     # battery per pitch command [m/rad]: forward to dive
     mass_pitch_gain: 0.05             # battery per pitch error [m/rad]: the battery shares pitch control
-    mass_min: -0.015                  # battery travel [m]
-    mass_max: 0.025
-    mass_rate: 0.001                  # battery servo speed [m/s]
     mass_deadband: 0.0005             # battery servo dead band [m]
     trim_hold_error: 0.002            # no trimming while the battery is further than this from its command [m]
     heading_kp: 1.0                   # rudder per heading error [rad/rad]
     heading_ki: 0.005                 # [rad/(rad s)]
     heading_kd: 2.0                   # rudder per yaw rate [rad/(rad/s)]
     heading_integral_limit: 2.0       # [rad s]
-    rudder_limit_deg: 15.0            # [deg]
-    rudder_rate_deg: 10.0             # [deg/s]
     speed_time_constant: 10.0         # propeller lag behind the speed command [s]
-    speed_per_prop_rate: 0.031847     # m/s per rad/s: 1.0 m/s at 31.4 rad/s (300 rpm), as the archive reader assumes
     descend_mode: 1                   # VerticalControl/verticalMode codes
     ascend_mode: 2
 

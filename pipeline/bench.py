@@ -70,8 +70,9 @@ def bench_simulate() -> dict[str, float]:
 
     m = _yoyo(3600.0)
     rng = np.random.default_rng(0)
-    batch = [ModelExtensions(elevator_offset=rng.uniform(-3, 3), elevator_lag=rng.uniform(0, 1.5),
-                             cg_x_offset=rng.uniform(-0.004, 0.004), pitch_damping_scale=rng.uniform(0.5, 2.0))
+    batch = [ModelExtensions.from_units({"elevator_offset": rng.uniform(-3, 3), "elevator_lag": rng.uniform(0, 1.5),
+                                         "cg_x_offset": rng.uniform(-0.004, 0.004),
+                                         "pitch_damping_scale": rng.uniform(0.5, 2.0)})
              for _ in range(64)]
     simulate_windows(vehicle, m.controls, m.measured, extensions=batch[:2])
     start = time.perf_counter()
@@ -140,8 +141,11 @@ def bench_ingest(days: float = 21.0) -> dict[str, float]:
 
 def bench_diagnose(hours: float = 6.0, offset_deg: float = -1.9) -> dict[str, float]:
     from pipeline.archive import build_tables, read_log
-    from pipeline.calibrate import WindowProblem, load_calibration_settings, mission_data, select_windows
+    from pipeline.calibrate import WindowProblem, select_windows
+    from pipeline.calibration_settings import load_calibration_settings
     from pipeline.diagnose import diagnose_mission
+    from pipeline.diagnose.selection import Cause
+    from pipeline.mission_data import mission_data
 
     vehicle = load_vehicle_config(default_vehicle_path())
     settings = load_calibration_settings()
@@ -151,7 +155,7 @@ def bench_diagnose(hours: float = 6.0, offset_deg: float = -1.9) -> dict[str, fl
     start = time.perf_counter()
     diagnosis = diagnose_mission(tables, vehicle, settings)
     ours = time.perf_counter() - start
-    named = ", ".join(f"{c.name} {c.estimate:.3f} {c.unit}" for c in diagnosis.causes) or "nothing"
+    named = ", ".join(f"{c['name']} {c['estimate']:.3f} {c['unit']}" for c in map(Cause.as_json, diagnosis.causes)) or "nothing"
     print(f"{hours:g} h mission, hidden elevator offset {offset_deg} deg")
     print(f"calibrate + diagnose (all 7 extensions, selection, intervals): {ours:.1f} s (target < 60 s); named {named}")
 
@@ -159,12 +163,12 @@ def bench_diagnose(hours: float = 6.0, offset_deg: float = -1.9) -> dict[str, fl
     data = mission_data(tables, vehicle, settings)
     windows = select_windows(data, settings)
     problem = WindowProblem(vehicle, data, windows.fit_starts, windows.length, ["elevator_offset"], settings)
-    grid = np.arange(-5.0, 5.0 + 1e-9, 0.025)
+    grid_deg = np.arange(-5.0, 5.0 + 1e-9, 0.025)
     start = time.perf_counter()
-    costs = [float(problem.residual(np.array([value])) @ problem.residual(np.array([value]))) for value in grid]
+    costs = [float(r @ r) for r in (problem.residual(np.radians([value])) for value in grid_deg)]
     grid_s = time.perf_counter() - start
-    best = float(grid[int(np.argmin(costs))])
-    print(f"reference method, grid search of elevator offset at 0.025 deg ({grid.size} simulations): {grid_s:.1f} s, "
+    best = float(grid_deg[int(np.argmin(costs))])
+    print(f"reference method, grid search of elevator offset at 0.025 deg ({grid_deg.size} simulations): {grid_s:.1f} s, "
           f"offset {best:.3f} deg")
     print(f"ratio grid search / full diagnosis : {grid_s / ours:.2f}x")
     return {"diagnose_s": round(ours, 2), "grid_search_s": round(grid_s, 2), "ratio": round(grid_s / ours, 2)}

@@ -17,181 +17,19 @@ cost.
 """
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Mapping, Sequence
 
 import numpy as np
-from scipy.ndimage import uniform_filter1d
 from scipy.optimize import least_squares
 
-from pipeline.archive.tables import MissionTables
-from pipeline.errors import ConfigError, LrauvFddError
-from pipeline.yaml_file import read_yaml_mapping
-from pipeline.simulate import DEFAULT_FORCED_STATES, ControlSeries, run_segments
+from pipeline.calibration_settings import CalibrationSettings
+from pipeline.errors import CalibrationError
+from pipeline.mission_data import THETA, MissionData, kinematic_depth_rate, runs_of
+from pipeline.simulate import DEFAULT_FORCED_STATES, run_segments
 from pipeline.vehicle.config import VehicleConfig
-from pipeline.vehicle.extensions import CATALOGUE, NEUTRAL, ModelExtensions
-from pipeline.vehicle.model import STATE_INDEX, STATE_NAMES, axial_drag_thrust
-
-EXTENSION_NAMES: tuple[str, ...] = tuple(spec.name for spec in CATALOGUE)
-U, V, W, P, Q, R, Z, PHI, THETA, PSI = (STATE_INDEX[k] for k in ("u", "v", "w", "p", "q", "r", "z", "phi",
-                                                                  "theta", "psi"))
-
-
-class CalibrationError(LrauvFddError):
-    """A mission cannot be calibrated (no usable windows, inconsistent tables)."""
-
-
-@dataclass(frozen=True)
-class CalibrationSettings:
-    """The contents of ``configs/calibration.yaml`` (see that file for each meaning and unit)."""
-
-    windows: Mapping[str, float]
-    inputs: Mapping[str, float]
-    noise_floor: Mapping[str, float]
-    fit: Mapping[str, Any]
-    bounds: Mapping[str, tuple[float, float]]
-    selection: Mapping[str, float]
-    separating_data: Mapping[str, str] = field(default_factory=dict)
-
-    def bound(self, name: str) -> tuple[float, float]:
-        return self.bounds[name]
-
-
-def default_settings_path() -> Path:
-    return Path(__file__).resolve().parents[1] / "configs" / "calibration.yaml"
-
-
-def load_calibration_settings(path: str | Path | None = None) -> CalibrationSettings:
-    """Read the calibration settings; a missing section or bound is a one-line `ConfigError`."""
-    path = Path(path) if path is not None else default_settings_path()
-    data = read_yaml_mapping(path)
-    for section in ("windows", "inputs", "noise_floor", "fit", "bounds", "selection"):
-        if not isinstance(data.get(section), dict):
-            raise ConfigError(path, f"{section}: missing section")
-    bounds = {}
-    for name in EXTENSION_NAMES:
-        pair = data["bounds"].get(name)
-        if not (isinstance(pair, list) and len(pair) == 2 and pair[0] < pair[1]):
-            raise ConfigError(path, f"bounds.{name}: expected [low, high] with low < high")
-        bounds[name] = (float(pair[0]), float(pair[1]))
-        if name not in data["fit"].get("jacobian_step", {}):
-            raise ConfigError(path, f"fit.jacobian_step.{name}: missing")
-    return CalibrationSettings(data["windows"], data["inputs"], data["noise_floor"], data["fit"], bounds, data["selection"],
-                               data.get("separating_data") or {})
-
-
-def kinematic_depth_rate(states: np.ndarray) -> np.ndarray:
-    """ż [m/s, positive down] of states (…, 12): −u sin θ + v cos θ sin φ + w cos θ cos φ."""
-    u, v, w = states[..., U], states[..., V], states[..., W]
-    phi, theta = states[..., PHI], states[..., THETA]
-    return -u * np.sin(theta) + v * np.cos(theta) * np.sin(phi) + w * np.cos(theta) * np.cos(phi)
-
-
-def smooth_ignoring_gaps(values: np.ndarray, samples: int) -> np.ndarray:
-    """Centred moving average over ``samples`` of the finite values only (normalised convolution): next to
-    a gap the mean is of the samples that exist, not pulled towards a fill value. NaN where none exist."""
-    finite = np.isfinite(values)
-    total = uniform_filter1d(np.where(finite, values, 0.0), samples, mode="nearest")
-    weight = uniform_filter1d(finite.astype(float), samples, mode="nearest")
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(weight > 0, total / weight, np.nan)
-
-
-def _noise_sd(values: np.ndarray, floor: float) -> float:
-    """Measurement noise s.d. from second differences (a smooth signal's are ~0): sd(Δ²x)/√6."""
-    second = np.diff(values[np.isfinite(values)], 2)
-    if second.size < 10:
-        return floor
-    mad = np.median(np.abs(second - np.median(second))) / 0.6745
-    return max(float(mad / math.sqrt(6.0)), floor)
-
-
-@dataclass(frozen=True)
-class MissionData:
-    """One mission as the calibration sees it, on the tables' uniform grid.
-
-    Attributes
-    ----------
-    measured : ndarray, shape (N, 12)
-        Measured states (Eq. 2.9 order, SI); v, x, y are 0, w is the kinematic estimate, unlogged angles
-        and rates are 0 (level roll, no heading).
-    depth_rate : ndarray, shape (N,)
-        Observed depth rate [m/s].
-    usable : ndarray of bool
-        Valid samples of normal flight: no gap, no catalogued fault, below the surface, flying speed.
-    noise_pitch, noise_depth_rate : float
-        Measurement noise estimates [rad], [m/s] used as residual weights.
-    """
-
-    mission: str
-    time: np.ndarray
-    controls: ControlSeries
-    measured: np.ndarray
-    depth_rate: np.ndarray
-    usable: np.ndarray
-    fault: np.ndarray
-    noise_pitch: float
-    noise_depth_rate: float
-    exclusions: Mapping[str, int]
-
-
-def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: CalibrationSettings) -> MissionData:
-    """Turn a mission's state and control tables into simulator inputs and measured states.
-
-    The logged speed is smoothed over ``speed_smoothing_s`` before it is forced (speed through water is
-    the noisiest LRAUV sensor; the reference used the speed command instead); w and q, which only start the
-    windows, over ``initial_state_smoothing_s``. Thrust is the hull drag at
-    that speed, the reference's propulsion model; the propeller torque
-    acts while the propeller turns; the buoyancy engine enters relative to its median setting (a constant
-    departure from neutral is the ``buoyancy_offset`` extension).
-    """
-    state, control = tables.state, tables.control
-    mission = str(tables.metadata.get("mission_id", "mission"))
-    n = len(state)
-    if n < 3 or len(control) != n:
-        raise CalibrationError(mission, "state and control tables must share one grid of ≥ 3 samples")
-    time = state["time"].to_numpy(float)
-    dt = float(np.median(np.diff(time)))
-    column = lambda frame, name: (frame[name].to_numpy(float) if name in frame else np.full(n, np.nan))  # noqa: E731
-    fill = lambda values: np.where(np.isfinite(values), values, 0.0)  # noqa: E731
-    measured = np.zeros((n, len(STATE_NAMES)))
-    for name in ("u", "p", "q", "r", "z", "phi", "theta", "psi"):
-        measured[:, STATE_INDEX[name]] = fill(column(state, name))
-    smoothing = max(1, int(round(settings.inputs["speed_smoothing_s"] / dt)))
-    measured[:, U] = fill(smooth_ignoring_gaps(column(state, "u"), smoothing))
-    depth_rate = column(state, "depth_rate")
-    cos_term = np.cos(measured[:, THETA]) * np.cos(measured[:, PHI])
-    heave = (depth_rate + measured[:, U] * np.sin(measured[:, THETA])) / cos_term
-    settle = max(1, int(round(settings.inputs["initial_state_smoothing_s"] / dt)))
-    measured[:, W] = fill(smooth_ignoring_gaps(heave, settle))
-    measured[:, Q] = fill(smooth_ignoring_gaps(column(state, "q"), settle))
-
-    vc = vehicle.coefficients
-    propeller = fill(column(control, "propeller_rate"))
-    buoyancy = column(control, "buoyancy_volume")
-    buoyancy = fill(buoyancy - np.nanmedian(buoyancy)) if np.isfinite(buoyancy).any() else np.zeros(n)
-    controls = ControlSeries(dt, fill(column(control, "elevator")), fill(column(control, "rudder")),
-                             np.asarray(axial_drag_thrust(vc, measured[:, U]), float),
-                             np.where(np.abs(propeller) > 0, vc.propeller_torque, 0.0),
-                             fill(column(control, "mass_position")), buoyancy)
-
-    win = settings.windows
-    valid = state["valid"].to_numpy(bool) & control["valid"].to_numpy(bool) & np.isfinite(depth_rate)
-    fault = state["fault"].to_numpy(bool) if "fault" in state else np.zeros(n, bool)
-    shallow = measured[:, Z] < win["min_depth_m"]
-    slow = measured[:, U] < win["min_speed_m_s"]
-    steep = np.abs(np.degrees(measured[:, THETA])) > win["max_abs_pitch_deg"]
-    usable = valid & ~fault & ~shallow & ~slow & ~steep
-    exclusions = {"gap or invalid": int((~valid).sum()), "catalogued fault": int(fault.sum()),
-                  "at the surface": int(shallow.sum()), "too slow": int(slow.sum()),
-                  "pitch beyond limit": int(steep.sum())}
-    floor = settings.noise_floor
-    theta_obs = np.where(valid, column(state, "theta"), np.nan)
-    return MissionData(mission, time, controls, measured, depth_rate, usable, fault,
-                       _noise_sd(theta_obs, math.radians(floor["pitch_deg"])),
-                       _noise_sd(np.where(valid, depth_rate, np.nan), floor["depth_rate_m_s"]), exclusions)
+from pipeline.vehicle.extensions import NEUTRAL, ModelExtensions
+from pipeline.vehicle.model import STATE_INDEX, STATE_NAMES
 
 
 @dataclass(frozen=True)
@@ -208,20 +46,14 @@ class WindowSelection:
         return int(self.fit_starts.size + self.heldout_starts.size)
 
 
-def _usable_runs(usable: np.ndarray) -> list[tuple[int, int]]:
-    """(start, end) of every maximal run of usable samples."""
-    edges = np.diff(np.concatenate(([0], usable.astype(np.int8), [0])))
-    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
-
-
 def select_windows(data: MissionData, settings: CalibrationSettings) -> WindowSelection:
     """Windows of ``length_s``, or shorter for a short log: the length is halved, down to
     ``min_length_s``, until at least ``min_windows`` windows can be fitted (see `tile_windows`)."""
     win = settings.windows
-    length_s = float(win["length_s"])
+    length_s = win.length_s
     while True:
         selection = tile_windows(data, settings, length_s)
-        if selection.fit_starts.size >= win["min_windows"] or length_s / 2 < win["min_length_s"]:
+        if selection.fit_starts.size >= win.min_windows or length_s / 2 < win.min_length_s:
             break
         length_s /= 2
     if selection.fit_starts.size == 0:
@@ -243,19 +75,19 @@ def tile_windows(data: MissionData, settings: CalibrationSettings, length_s: flo
     length = int(round(length_s / data.controls.dt))
     starts: list[int] = []
     rejected: dict[str, int] = {}
-    for run_start, run_end in _usable_runs(data.usable):
+    for run_start, run_end in runs_of(data.usable):
         count = (run_end - run_start) // length
         starts.extend(run_start + length * np.arange(count))
         if count == 0:
             reason = "run of normal flight shorter than a window"
             rejected[reason] = rejected.get(reason, 0) + 1
     usable_starts = np.asarray(starts, dtype=np.int64)
-    every = int(win["heldout_every"])
+    every = win.heldout_every
     held = (np.arange(usable_starts.size) % every) == every - 1
     if not held.any() and usable_starts.size >= 2:
         held[-1] = True
     fit_starts, heldout_starts = usable_starts[~held], usable_starts[held]
-    cap = max(1, int(win["max_fit_s"] // length_s))
+    cap = max(1, int(win.max_fit_s // length_s))
     if fit_starts.size > cap:
         fit_starts = fit_starts[np.linspace(0, fit_starts.size - 1, cap).round().astype(int)]
     return WindowSelection(length, fit_starts, heldout_starts, rejected)
@@ -264,10 +96,10 @@ def tile_windows(data: MissionData, settings: CalibrationSettings, length_s: flo
 def initial_state_steps(settings: CalibrationSettings) -> np.ndarray:
     """One row per free initial state (``fit.free_initial_states``): its perturbation, in state units, in
     its column of the 12-state vector."""
-    free = settings.fit["free_initial_states"]
+    free = settings.fit.free_initial_states
     steps = np.zeros((len(free), len(STATE_NAMES)))
     for i, name in enumerate(free):
-        steps[i, STATE_INDEX[name]] = settings.fit["initial_state_step"][name]
+        steps[i, STATE_INDEX[name]] = settings.fit.initial_state_step[name]
     return steps
 
 
@@ -297,12 +129,12 @@ class WindowProblem:
         self.names = tuple(names)
         self.starts = np.asarray(starts, dtype=np.int64)
         self.length = int(length)
-        burn = int(round(settings.windows["burn_in_s"] / data.controls.dt))
+        burn = int(round(settings.windows.burn_in_s / data.controls.dt))
         self.scored = np.arange(burn, self.length)
         index = (self.starts[:, None] + self.scored[None, :])
         self.obs_pitch = data.measured[index, THETA]
         self.obs_depth_rate = data.depth_rate[index]
-        self.steps = np.array([settings.fit["jacobian_step"][n] for n in self.names], dtype=float)
+        self.steps = np.array([settings.fit.jacobian_step[n] for n in self.names], dtype=float)
         self.lower = np.array([settings.bound(n)[0] for n in self.names], dtype=float)
         self.upper = np.array([settings.bound(n)[1] for n in self.names], dtype=float)
         per_window = 2 * self.scored.size
@@ -426,10 +258,10 @@ def fit(problem: WindowProblem, initial: Sequence[float] | None = None, *, start
     initial = neutral if initial is None else np.asarray(initial, dtype=float)
     settings = problem.settings.fit
     best: FitResult | None = None
-    for start in _starts(problem, initial, int(settings["starts"] if starts is None else starts)):
+    for start in _starts(problem, initial, settings.starts if starts is None else starts):
         result = least_squares(problem.residual, start, jac=lambda x: problem.residual_and_jacobian(x)[1],
-                               bounds=(problem.lower, problem.upper), x_scale="jac", loss=settings["loss"],
-                               f_scale=float(settings["f_scale"]), max_nfev=int(settings["max_nfev"]))
+                               bounds=(problem.lower, problem.upper), x_scale="jac", loss=settings.loss,
+                               f_scale=settings.f_scale, max_nfev=settings.max_nfev)
         res = problem.residual(result.x)
         candidate = FitResult(problem.names, result.x, float(0.5 * res @ res), int(result.nfev), bool(result.success))
         if best is None or candidate.cost < best.cost:

@@ -6,20 +6,13 @@ from __future__ import annotations
 
 import argparse
 import sys
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Sequence
 
 from pipeline.errors import LrauvFddError, SimulationError
+from pipeline.package import package_version
 from pipeline.vehicle.config import default_vehicle_path, load_vehicle_config
 from pipeline.vehicle.extensions import CATALOGUE, ModelExtensions
-
-
-def _package_version() -> str:
-    try:
-        return version("lrauv-fdd")
-    except PackageNotFoundError:
-        return "unknown"
 
 
 def _parse_extensions(pairs: Sequence[str]) -> ModelExtensions:
@@ -34,7 +27,7 @@ def _parse_extensions(pairs: Sequence[str]) -> ModelExtensions:
         except ValueError:
             raise SimulationError("--set", f"{name}: {text!r} is not a number") from None
     try:
-        return ModelExtensions(**values)
+        return ModelExtensions.from_units(values)
     except ValueError as exc:
         raise SimulationError("--set", str(exc)) from None
 
@@ -99,12 +92,11 @@ def _cmd_ingest(args: argparse.Namespace) -> int:
 
 
 def _cmd_diagnose(args: argparse.Namespace) -> int:
-    from pipeline.archive import find_fault_catalogue, load_fault_catalogue, tabulate_log
-    from pipeline.calibrate import load_calibration_settings
-    from pipeline.diagnose import diagnose_mission, write_calibrated_model
+    from pipeline.archive import find_fault_catalogue, identify_log, load_fault_catalogue, log_entry
+    from pipeline.calibration_settings import load_calibration_settings
     from pipeline.diagnose.report import write_json, write_report
+    from pipeline.runner import calibrate, mission_vehicle, tabulate
 
-    vehicle = load_vehicle_config(args.vehicle)
     settings = load_calibration_settings(args.settings)
     given = load_fault_catalogue(args.faults) if args.faults else None
     results, failed = [], 0
@@ -112,8 +104,10 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
         try:
             catalogue = next((c for c in map(find_fault_catalogue, Path(path).resolve().parents) if c), None)
             faults = given if given is not None else (load_fault_catalogue(catalogue) if catalogue else [])
-            tables = tabulate_log(path, faults=faults)
-            diagnosis = diagnose_mission(tables, vehicle, settings)
+            log = identify_log(log_entry(path))
+            vehicle = mission_vehicle(log.vehicle, args.vehicle)
+            diagnosis, calibration = calibrate(tabulate(log, vehicle, faults=faults), vehicle, settings,
+                                               code_version=package_version())
         except LrauvFddError as exc:
             print(f"lrauv-fdd: error: {exc}", file=sys.stderr)
             failed += 1
@@ -126,7 +120,7 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
               f"{held['pitch_rmse_deg_before']:.2f} -> {held['pitch_rmse_deg_after']:.2f} deg")
         if args.report:
             write_report(diagnosis, args.report)
-            write_calibrated_model(diagnosis, args.report, code_version=_package_version())
+            calibration.write(args.report)
     if args.json:
         write_json(results, args.json)
     return 2 if failed else 0
@@ -148,7 +142,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     import json
 
     from pipeline.atomic import atomic_path
-    from pipeline.classify import evaluate_archive
+    from pipeline.runner import evaluate_archive
 
     result = evaluate_archive(args.archive, faults=args.faults, data_dir=args.data, vehicle=args.vehicle,
                               tracking_uri=args.tracking_uri)
@@ -171,7 +165,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def _cmd_score(args: argparse.Namespace) -> int:
-    from pipeline.classify import score_log
+    from pipeline.runner import score_log
 
     frame = score_log(args.log, args.model, vehicle=args.vehicle, calibration=args.calibration,
                       tracking_uri=args.tracking_uri)
@@ -189,7 +183,7 @@ def _cmd_score(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="lrauv-fdd", description=__doc__.splitlines()[0])
-    parser.add_argument("--version", action="version", version=f"%(prog)s {_package_version()}")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {package_version()}")
     commands = parser.add_subparsers(dest="command", required=True)
 
     sim = commands.add_parser("simulate", help="simulate a constant-input or scripted manoeuvre")
@@ -222,7 +216,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     diag = commands.add_parser("diagnose", help="calibrate and diagnose mission logs: what the model gets wrong, and why")
     diag.add_argument("logs", nargs="+", type=Path, metavar="LOG")
-    diag.add_argument("--vehicle", type=Path, default=default_vehicle_path(), help="vehicle YAML")
+    diag.add_argument("--vehicle", type=Path, help="vehicle YAML (default: the log's vehicle if configured, else Tethys)")
     diag.add_argument("--faults", type=Path, help="fault catalogue CSV; catalogued faults are not calibrated on "
                                                   "(default: the nearest faults.csv above each log, as in an archive)")
     diag.add_argument("--settings", type=Path, help="calibration settings YAML (default configs/calibration.yaml)")
@@ -241,7 +235,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("archive", type=Path, help="archive root")
     evaluate.add_argument("--faults", type=Path, help="fault catalogue CSV (default: the archive's faults.csv)")
     evaluate.add_argument("--json", type=Path, help="write the evaluation of every classifier to this file")
-    evaluate.add_argument("--data", type=Path, default=default_vehicle_path().parents[2] / "data",
+    evaluate.add_argument("--data", type=Path, default=Path("data"),
                           help="data folder for tables, calibrations, residuals and figures (default ./data)")
     evaluate.add_argument("--vehicle", type=Path, help="default vehicle YAML (default configs/vehicles/tethys.yaml)")
     evaluate.add_argument("--tracking-uri", help="MLflow store (default configs/classifiers.yaml, or "

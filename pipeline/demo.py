@@ -19,8 +19,8 @@ from pipeline.vehicle.model import STATE_INDEX
 
 THETA = STATE_INDEX["theta"]
 REFERENCE_TRIM_DEG = {"battery 0 (drop weight aft)": 16.31, "x_G = 0": 8.85}
-"""Pitch at 600 s of the reference's MATLAB simulator, elevator -1 deg, u = 1 m/s
-(shared/notes/diagnosis-methods.md)."""
+"""Pitch at 600 s of the reference's MATLAB simulator (braanan/lrauv.sim at 482550e, run unchanged in GNU
+Octave 7.3 with the run globals of Appendix B), elevator -1 deg, u = 1 m/s, thrust equal to drag."""
 TYPICAL_SIZE = {"elevator_offset": 1.0, "elevator_backlash": 1.0, "elevator_lag": 1.0, "buoyancy_offset": 0.5,
                 "cg_x_offset": 0.002, "pitch_damping_scale": 2.0, "lift_slope_scale": 0.6}
 
@@ -49,7 +49,7 @@ def run_demo(vehicle: VehicleConfig) -> None:
           f"pitch {theta.min():+.1f} .. {theta.max():+.1f} deg")
 
     print("\n3. What each model extension does to pitch on that yo-yo (windowed, vs the baseline model)")
-    sets = [ModelExtensions()] + [ModelExtensions(**{spec.name: TYPICAL_SIZE[spec.name]}) for spec in CATALOGUE]
+    sets = [ModelExtensions()] + [ModelExtensions.from_units({spec.name: TYPICAL_SIZE[spec.name]}) for spec in CATALOGUE]
     start = time.perf_counter()
     runs = simulate_windows(vehicle, m.controls, truth, extensions=sets).states
     elapsed = time.perf_counter() - start

@@ -27,3 +27,7 @@ class ArchiveError(LrauvFddError):
 
 class SimulationError(LrauvFddError):
     """Inputs to the simulator are inconsistent (shapes, time base, non-finite values)."""
+
+
+class CalibrationError(LrauvFddError):
+    """A mission cannot be calibrated (no usable windows, inconsistent tables)."""

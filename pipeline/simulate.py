@@ -10,6 +10,10 @@ measured series at every stage (the measured value at t_n, the mean of t_n and t
 and t_{n+1}), the reference's way of taking u, p and φ from the log (§3.2). A *windowed* simulation
 ("multiple shooting") restarts from the measured state at the start of every window.
 
+The stage state and the final combination are two small kernels (`rk4_stage_into`, `rk4_advance_into`)
+that the closed-loop synthesiser (`pipeline.synth.flight`) integrates with too; a partial simulation then
+overwrites its forced states.
+
 Every run is a set of *segments*: (initial state, first sample, number of samples, parameter set). One
 compiled call runs any number of them, which is how calibration simulates many parameter sets and many
 windows at once.
@@ -31,8 +35,7 @@ from pipeline.vehicle.model import (
     STATE_INDEX,
     STATE_NAMES,
     center_of_gravity_x,
-    invert_spd_into,
-    mass_matrix_into,
+    inverse_mass_matrix_into,
     state_derivative_into,
     weight_and_buoyancy,
 )
@@ -102,6 +105,33 @@ class ControlSeries:
 
 
 @kernel
+def rk4_stage_into(x: np.ndarray, slopes: np.ndarray, stage: int, dt: float, out: np.ndarray) -> None:
+    """The state at which RK4 evaluates slope ``stage`` (1, 2, 3 for k2, k3, k4), into ``out``:
+    x_n + Δt/2·k1, x_n + Δt/2·k2, x_n + Δt·k3 (Eq. 2.11). ``slopes`` holds k1…k4 as rows; ``dt`` [s].
+
+    The slopes are rows of one array, indexed here, so that the hot loops make no array views.
+    """
+    weight = 0.5 * dt if stage < 3 else dt
+    for j in range(x.shape[0]):
+        out[j] = x[j] + weight * slopes[stage - 1, j]
+
+
+@kernel
+def rk4_advance_into(x: np.ndarray, slopes: np.ndarray, dt: float) -> None:
+    """x_{n+1} = x_n + Δt/6·(k1 + 2k2 + 2k3 + k4) (Eq. 2.13), in place; k1…k4 are the rows of ``slopes``."""
+    for j in range(x.shape[0]):
+        x[j] += dt / 6.0 * (slopes[0, j] + 2.0 * slopes[1, j] + 2.0 * slopes[2, j] + slopes[3, j])
+
+
+@kernel
+def _force_states_into(forced_mask: np.ndarray, forced: np.ndarray, out: np.ndarray) -> None:
+    """A partial simulation's forcing: the states of ``forced_mask`` in ``out`` set from ``forced``."""
+    for j in range(out.shape[0]):
+        if forced_mask[j]:
+            out[j] = forced[j]
+
+
+@kernel
 def _cached_slot(x_g, slot_xg):
     """Slot holding the inverse mass matrix at ``x_g``, or −1.
 
@@ -120,8 +150,7 @@ def _fill_slot(vc, x_g, slot_xg, slots, claimed_a, claimed_b, next_slot, matrix,
     idx = next_slot
     while idx == claimed_a or idx == claimed_b:
         idx = (idx + 1) % slot_xg.shape[0]
-    mass_matrix_into(vc, x_g, matrix)
-    invert_spd_into(matrix, work, slots[idx])
+    inverse_mass_matrix_into(vc, x_g, matrix, work, slots[idx])
     slot_xg[idx] = x_g
     return idx, (idx + 1) % slot_xg.shape[0]
 
@@ -144,11 +173,9 @@ def _run_segments(vc, physical, elevator, rudder, thrust, torque, mass_position,
     next_slot = 0
     x = np.empty(n_state)
     stage = np.empty(n_state)
-    k1 = np.empty(n_state)
-    k2 = np.empty(n_state)
-    k3 = np.empty(n_state)
-    k4 = np.empty(n_state)
-    half_dt = 0.5 * dt
+    forced_half = np.zeros(n_state)
+    slopes = np.empty((4, n_state))
+    k1, k2, k3, k4 = slopes[0], slopes[1], slopes[2], slopes[3]
     for s in range(x0.shape[0]):
         p_idx = param_index[s]
         buoyancy_offset = physical[p_idx, 0]
@@ -183,27 +210,28 @@ def _run_segments(vc, physical, elevator, rudder, thrust, torque, mass_position,
             q0, q1 = torque[i], torque[i + 1]
             deh, drh, th, qh = 0.5 * (de0 + de1), 0.5 * (dr0 + dr1), 0.5 * (t0 + t1), 0.5 * (q0 + q1)
 
-            state_derivative_into(vc, x, de0, dr0, t0, q0, xg0, weight, buoy0, damping_scale, lift_scale,
-                                  slots[m0], k1)
-            for j in range(n_state):
-                stage[j] = (0.5 * (forced_values[i, j] + forced_values[i + 1, j]) if forced_mask[j]
-                            else x[j] + half_dt * k1[j])
-            state_derivative_into(vc, stage, deh, drh, th, qh, xgh, weight, buoyh, damping_scale, lift_scale,
-                                  slots[mh], k2)
-            for j in range(n_state):
-                if not forced_mask[j]:
-                    stage[j] = x[j] + half_dt * k2[j]
-            state_derivative_into(vc, stage, deh, drh, th, qh, xgh, weight, buoyh, damping_scale, lift_scale,
-                                  slots[mh], k3)
-            for j in range(n_state):
-                stage[j] = forced_values[i + 1, j] if forced_mask[j] else x[j] + dt * k3[j]
-            state_derivative_into(vc, stage, de1, dr1, t1, q1, xg1, weight, buoy1, damping_scale, lift_scale,
-                                  slots[m1], k4)
+            forced_next = forced_values[i + 1]
             for j in range(n_state):
                 if forced_mask[j]:
-                    x[j] = forced_values[i + 1, j]
-                else:
-                    x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+                    forced_half[j] = 0.5 * (forced_values[i, j] + forced_next[j])
+
+            state_derivative_into(vc, x, de0, dr0, t0, q0, xg0, weight, buoy0, damping_scale, lift_scale,
+                                  slots[m0], k1)
+            rk4_stage_into(x, slopes, 1, dt, stage)
+            _force_states_into(forced_mask, forced_half, stage)
+            state_derivative_into(vc, stage, deh, drh, th, qh, xgh, weight, buoyh, damping_scale, lift_scale,
+                                  slots[mh], k2)
+            rk4_stage_into(x, slopes, 2, dt, stage)
+            _force_states_into(forced_mask, forced_half, stage)
+            state_derivative_into(vc, stage, deh, drh, th, qh, xgh, weight, buoyh, damping_scale, lift_scale,
+                                  slots[mh], k3)
+            rk4_stage_into(x, slopes, 3, dt, stage)
+            _force_states_into(forced_mask, forced_next, stage)
+            state_derivative_into(vc, stage, de1, dr1, t1, q1, xg1, weight, buoy1, damping_scale, lift_scale,
+                                  slots[m1], k4)
+            rk4_advance_into(x, slopes, dt)
+            _force_states_into(forced_mask, forced_next, x)
+            for j in range(n_state):
                 out[o + k + 1, j] = x[j]
 
 
@@ -290,7 +318,7 @@ def run_segments(vehicle: VehicleConfig | VehicleCoefficients, controls: Control
         raise SimulationError("x0", "initial states have non-finite values")
     elevator = np.empty((len(extensions), controls.n))
     for p, ext in enumerate(extensions):
-        offset, backlash, lag = ext.elevator_terms_si()
+        offset, backlash, lag = ext.elevator_terms()
         elevator[p] = actual_elevator(controls.elevator, controls.dt, offset, backlash, lag)
     physical = np.stack([ext.physical_terms() for ext in extensions])
     offsets = np.concatenate(([0], np.cumsum(length)[:-1])).astype(np.int64)

@@ -2,8 +2,8 @@
 import numpy as np
 import pandas as pd
 
-from pipeline.archive.tables import MissionTables
-from pipeline.calibrate import kinematic_depth_rate
+from pipeline.archive.grid import MissionTables
+from pipeline.mission_data import kinematic_depth_rate
 from pipeline.manoeuvres import yoyo_manoeuvre
 from pipeline.simulate import DEFAULT_FORCED_STATES, simulate
 from pipeline.vehicle.extensions import ModelExtensions

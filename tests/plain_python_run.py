@@ -1,4 +1,5 @@
 """Run by test_simulate in a child process with NUMBA_DISABLE_JIT=1: the same functions as plain Python."""
+import math
 import sys
 
 import numpy as np
@@ -18,7 +19,7 @@ def random_case(seed: int):
     measured[:, 0] = rng.uniform(0.7, 1.4, n)
     measured[:, 3] = rng.normal(0, 0.01, n)
     measured[:, 9] = rng.normal(0, 0.02, n)
-    extensions = ModelExtensions(elevator_offset=1.3, elevator_backlash=0.8, elevator_lag=0.7,
+    extensions = ModelExtensions(elevator_offset=math.radians(1.3), elevator_backlash=math.radians(0.8), elevator_lag=0.7,
                                  buoyancy_offset=-0.4, cg_x_offset=0.002, pitch_damping_scale=1.6,
                                  lift_slope_scale=0.7)
     x0 = measured[0].copy()

@@ -82,7 +82,7 @@ def test_static_trim_matches_force_and_moment_balance(tethys, elevator_deg, mass
 
 
 def test_trim_against_the_reference_simulator(tethys):
-    """The reference's MATLAB, run in Octave (shared/notes/diagnosis-methods.md): elevator -1 deg, u = 1 m/s,
+    """The reference's MATLAB (braanan/lrauv.sim at 482550e), run in GNU Octave 7.3: elevator -1 deg, u = 1 m/s,
     battery 0, thrust = drag: 16.31 deg at 600 s; with x_G = 0: 8.85 deg. Ours differs by 0.05 deg, the
     size of its unforced-surge transient inside each RK4 step (it resets u only between steps)."""
     states = settle(tethys, elevator_deg=-1.0, duration=600.0)
@@ -126,10 +126,11 @@ def test_rk4_is_fourth_order(tethys):
 def test_batch_equals_one_at_a_time(tethys):
     m = yoyo_manoeuvre(tethys.coefficients, 1200.0, 0.4)
     rng = np.random.default_rng(11)
-    sets = [ModelExtensions(elevator_offset=rng.uniform(-3, 3), elevator_backlash=rng.uniform(0, 2),
-                            elevator_lag=rng.uniform(0, 1.5), buoyancy_offset=rng.uniform(-1, 1),
-                            cg_x_offset=rng.uniform(-0.004, 0.004), pitch_damping_scale=rng.uniform(0.5, 2.5),
-                            lift_slope_scale=rng.uniform(0.5, 2.5)) for _ in range(5)]
+    sets = [ModelExtensions.from_units({
+                "elevator_offset": rng.uniform(-3, 3), "elevator_backlash": rng.uniform(0, 2),
+                "elevator_lag": rng.uniform(0, 1.5), "buoyancy_offset": rng.uniform(-1, 1),
+                "cg_x_offset": rng.uniform(-0.004, 0.004), "pitch_damping_scale": rng.uniform(0.5, 2.5),
+                "lift_slope_scale": rng.uniform(0.5, 2.5)}) for _ in range(5)]
     batch = simulate(tethys, m.controls, m.measured[0], extensions=sets, measured=m.measured, forced_states=FORCED)
     assert batch.shape == (5, m.controls.n, 12)
     for k, ext in enumerate(sets):

@@ -1,5 +1,6 @@
-# Settings of the Dagster code location (assets/). Paths are relative to the project root unless absolute;
-# `{data}` is the data folder. Each `env:` names the environment variable that overrides the value.
+# Settings of the Dagster code location (assets/). Paths are relative to the working directory (the project
+# folder for `dagster dev -w workspace.yaml` and the main job) unless absolute; `{data}` is the data folder,
+# `{configs}` the settings folder shipped with the package. Each `env:` names the environment variable that overrides the value.
 data:
   folder: data                       # the project's data folder (git-ignored)
   env: LRAUV_FDD_DATA
@@ -12,7 +13,7 @@ store:
   root: "{data}/assets"              # IO manager root, any UPath URL (s3://bucket/lrauv, memory://x, a folder);
   env: LRAUV_FDD_STORE               # files are laid out as <asset>/<mission>.parquet
 vehicles:
-  folder: configs/vehicles           # <vehicle>.yaml per vehicle; a mission whose vehicle has none uses `default`
+  folder: "{configs}/vehicles"       # <vehicle>.yaml per vehicle; a mission whose vehicle has none uses `default`
   default: tethys
   env: LRAUV_FDD_VEHICLES
 mlflow:
@@ -23,7 +24,7 @@ mlflow:
   ui_port_env: LRAUV_FDD_MLFLOW_UI_PORT
 dagster_home:
   folder: "{data}/dagster_home"      # persistent instance: run history, partitions, sensor cursors
-  instance_config: configs/dagster/dagster.yaml   # copied to <DAGSTER_HOME>/dagster.yaml when absent
+  instance_config: "{configs}/dagster/dagster.yaml"   # copied to <DAGSTER_HOME>/dagster.yaml when absent
 automation:
   sensor_interval_s: 60              # how often the archive sensor looks for new logs
   nightly_cron: "0 2 * * *"          # the nightly schedule

@@ -1,8 +1,8 @@
 # Tethys-class LRAUV: the project's baseline vehicle model.
 #
 # Every entry: value, unit (SI), source. "App. A" is Appendix A (vehicle_coeffs.m) of the reference,
-# "App. B" the run globals of its simulator (LRAUV_SIM.m), both in
-# shared/reference/raanan-2014-lrauv-fault-detection.md. Axes are SNAME body axes (x forward, y starboard,
+# "App. B" the run globals of its simulator (LRAUV_SIM.m), both of B. Y. Raanan, "Fault detection for
+# long-duration AUV missions with minimal human intervention", MBARI internship report, 2014. Axes are SNAME body axes (x forward, y starboard,
 # z down), origin at the centre of buoyancy. Where the run settings scale an Appendix A value, the baseline
 # here is the scaled value the reference actually flew with, and `appendix_a` keeps the unscaled one.
 name: tethys
@@ -89,3 +89,15 @@ coefficients:
 
   # --- propulsion ------------------------------------------------------------------------------------
   propeller_torque:  {value: 0.23,    unit: N*m, source: "App. A: Kprop, propeller torque at cruise"}
+  speed_per_prop_rate: {value: 0.03184713375796178, unit: m/s per rad/s, source: "project assumption: 1/31.4, Tethys near 1.0 m/s at 31.4 rad/s (about 300 rpm); no propeller map published in the reference"}
+
+  # --- actuators: servo rates and travels. The reference gives none (its simulator takes the logged fin
+  # angles and battery position as they are); these are this project's plausible Tethys-class values,
+  # the ones its mission synthesiser has flown with from the start, not measured on an MBARI vehicle.
+  elevator_rate:      {value: 0.17453292519943295, unit: rad/s, source: "project choice: 10 deg/s elevator servo slew rate"}
+  elevator_limit:     {value: 0.2617993877991494,  unit: rad,   source: "project choice: +-15 deg elevator servo travel (inside the 30 deg fin stall angle)"}
+  rudder_rate:        {value: 0.17453292519943295, unit: rad/s, source: "project choice: 10 deg/s rudder servo slew rate, as the elevator"}
+  rudder_limit:       {value: 0.2617993877991494,  unit: rad,   source: "project choice: +-15 deg rudder servo travel, as the elevator"}
+  mass_position_min:  {value: -0.015, unit: m,   source: "project choice: battery travel aft of the centre of buoyancy"}
+  mass_position_max:  {value: 0.025,  unit: m,   source: "project choice: battery travel forward of the centre of buoyancy"}
+  mass_position_rate: {value: 0.001,  unit: m/s, source: "project choice: mass shifter slew rate"}

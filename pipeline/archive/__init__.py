@@ -1,52 +1,53 @@
 """Archive stage: LRAUV mission logs (``.nc4`` and ``unserialize`` CSV) to state/control tables.
 
 ``discover_logs`` finds logs and their mission ids, ``read_log`` reads one into SI series,
-``build_tables`` resamples it onto a uniform grid with labels, ``write_tables``/``read_tables`` store
-the pair as Parquet with metadata, and ``ingest_logs`` does all of it log by log.
+``build_tables`` resamples it onto a uniform grid with labels (`grid`), ``write_tables``/``read_tables``
+store the pair as Parquet with metadata (`store`), and ``ingest_logs`` does all of it log by log.
 ``write_lrauv_nc4`` writes the LRAUV NetCDF4 layout (used by the mission synthesiser).
 """
 from pipeline.archive.discover import (
     FaultInterval,
     LogEntry,
+    LogIdentity,
     MissionIdentity,
     SyslogEvent,
     SyslogLabels,
     discover_logs,
     find_fault_catalogue,
+    find_log,
+    identify_log,
     load_fault_catalogue,
+    log_entry,
     mission_identity,
     read_syslog,
     syslog_for,
 )
-from pipeline.archive.ingest import IngestOutcome, ingest_logs, read_log, tabulate_log
+from pipeline.archive.ingest import IngestOutcome, ingest_logs, read_log
 from pipeline.archive.netcdf_log import write_lrauv_nc4
-from pipeline.archive.tables import (
+from pipeline.archive.grid import (
     CONTROL_UNITS,
     DEFAULT_GRID_S,
     DEFAULT_MAX_GAP_S,
-    DEFAULT_SPEED_PER_PROP_RATE,
     DEFAULT_SYSLOG_WINDOW_S,
-    METADATA_KEY,
     STATE_UNITS,
     MissionTables,
-    RawLog,
-    Series,
     build_tables,
-    read_tables,
-    write_tables,
 )
+from pipeline.archive.raw_log import RawLog, Series
+from pipeline.archive.store import METADATA_KEY, METADATA_NAME, read_frame, read_tables, tables_of, write_frame, write_tables
 
 __all__ = [
     "CONTROL_UNITS",
     "DEFAULT_GRID_S",
     "DEFAULT_MAX_GAP_S",
-    "DEFAULT_SPEED_PER_PROP_RATE",
     "DEFAULT_SYSLOG_WINDOW_S",
     "METADATA_KEY",
+    "METADATA_NAME",
     "STATE_UNITS",
     "FaultInterval",
     "IngestOutcome",
     "LogEntry",
+    "LogIdentity",
     "MissionIdentity",
     "MissionTables",
     "RawLog",
@@ -56,14 +57,19 @@ __all__ = [
     "build_tables",
     "discover_logs",
     "find_fault_catalogue",
+    "find_log",
+    "identify_log",
     "ingest_logs",
     "load_fault_catalogue",
+    "log_entry",
     "mission_identity",
     "read_log",
+    "read_frame",
     "read_syslog",
     "read_tables",
     "syslog_for",
-    "tabulate_log",
+    "tables_of",
+    "write_frame",
     "write_lrauv_nc4",
     "write_tables",
 ]

@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.archive.discover import mission_identity
-from pipeline.archive.tables import LoggedSeries, RawLog, assemble_raw_log
+from pipeline.archive.raw_log import LoggedSeries, RawLog, assemble_raw_log
 from pipeline.archive.units import VARIABLES, VariableSpec
 from pipeline.errors import ArchiveError
 
@@ -78,7 +78,7 @@ def _parse_cells(path: Path, column: str, cells: pd.Series) -> tuple[np.ndarray,
     return values.to_numpy(dtype=float), units[0] if units else ""
 
 
-def read_csv_log(path: str | Path, *, vehicle: str | None = None) -> RawLog:
+def read_csv_log(path: str | Path, *, vehicle: str | None = None, sha256: str | None = None) -> RawLog:
     """Read an LRAUV ``unserialize`` CSV log.
 
     Parameters
@@ -87,6 +87,8 @@ def read_csv_log(path: str | Path, *, vehicle: str | None = None) -> RawLog:
         Log file.
     vehicle
         Vehicle name used when the archive path names none (CSV logs carry no attributes).
+    sha256
+        The file's checksum when the caller has it already (else it is computed).
 
     Returns
     -------
@@ -118,5 +120,5 @@ def read_csv_log(path: str | Path, *, vehicle: str | None = None) -> RawLog:
     mission = mission_identity(path, None, vehicle)
     unused = [name for name in header if name not in used]
     return assemble_raw_log(
-        path, "csv", logged, attrs={}, mission=mission, extra_provenance={"unused_columns": unused}
+        path, "csv", logged, attrs={}, mission=mission, extra_provenance={"unused_columns": unused}, sha256=sha256
     )

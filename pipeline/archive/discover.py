@@ -20,6 +20,7 @@ Syslog CRITICAL lines
 from __future__ import annotations
 
 import csv
+import hashlib
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -75,6 +76,19 @@ class LogEntry:
     def vehicle_known(self) -> bool:
         """False when the mission id had to use ``unknown``."""
         return self.vehicle is not None
+
+
+@dataclass(frozen=True)
+class LogIdentity:
+    """A log resolved once and passed on from stage to stage: where it is, its checksum and size, who flew
+    it and its mission id (`identify_log`)."""
+
+    path: Path
+    mission_id: str
+    vehicle: str | None
+    syslog: Path | None
+    sha256: str
+    size_bytes: int
 
 
 @dataclass(frozen=True)
@@ -144,6 +158,70 @@ def mission_identity(
         if safe:
             return MissionIdentity(f"{safe}_{stem}", safe, source)
     return MissionIdentity(f"{UNKNOWN_VEHICLE}_{stem}", None, None)
+
+
+def sha256_of(path: str | Path) -> str:
+    """Hex SHA-256 checksum of a file."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def log_entry(path: str | Path, *, vehicle: str | None = None) -> LogEntry:
+    """The archive entry of one log file: its mission id (`mission_identity`) and syslog."""
+    path = Path(path)
+    identity = mission_identity(path, _vehicle_attribute(path), vehicle)
+    return LogEntry(path, identity.mission_id, identity.vehicle, syslog_for(path))
+
+
+def identify_log(entry: LogEntry) -> LogIdentity:
+    """The entry with its checksum and size: the one place a log is hashed.
+
+    Raises
+    ------
+    ArchiveError
+        If the file cannot be read.
+    """
+    try:
+        return LogIdentity(entry.path, entry.mission_id, entry.vehicle, entry.syslog, sha256_of(entry.path),
+                           entry.path.stat().st_size)
+    except OSError as error:
+        raise ArchiveError(entry.path, f"cannot read log: {error.strerror or error}") from None
+
+
+def find_log(root: str | Path, mission_id: str, *, mbari_layout: bool) -> LogEntry:
+    """The log of one mission, looked up by its id instead of walking the archive.
+
+    A mission id is ``<vehicle>_<log stem>``; in MBARI's layout the log is
+    ``<root>/<vehicle>/missionlogs/<YYYY>/<deployment>/<mission>/<stem>.nc4``, so only that vehicle's
+    folders of that depth are listed. In a flat folder the files named ``<stem>.*`` are searched. Where the
+    stem was changed to make the id (characters outside ``[A-Za-z0-9_-]``), the whole archive is walked.
+
+    Raises
+    ------
+    ArchiveError
+        If the archive holds no log of that mission.
+    """
+    root = Path(root)
+    for cut in range(1, len(mission_id)):
+        if mission_id[cut] != "_":
+            continue
+        vehicle, stem = mission_id[:cut], mission_id[cut + 1:]
+        if mbari_layout:
+            candidates = (root / vehicle / "missionlogs").glob(f"*/*/*/{stem}.*")
+        else:
+            candidates = root.rglob(f"{stem}.*")
+        for path in sorted(candidates):
+            if path.suffix.lower() in LOG_SUFFIXES and path.is_file():
+                entry = log_entry(path)
+                if entry.mission_id == mission_id:
+                    return entry
+    for entry in discover_logs(root):
+        if entry.mission_id == mission_id:
+            return entry
+    raise ArchiveError(root, f"no log of mission {mission_id} in the archive")
 
 
 def syslog_for(log_path: str | Path) -> Path | None:

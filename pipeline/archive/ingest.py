@@ -1,7 +1,7 @@
 """Orchestration of the archive stage: read any log, build its tables, write them, log by log."""
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,16 +14,14 @@ from pipeline.archive.discover import (
     syslog_for,
 )
 from pipeline.archive.netcdf_log import is_netcdf, read_nc4
-from pipeline.archive.tables import (
+from pipeline.archive.grid import (
     DEFAULT_GRID_S,
     DEFAULT_MAX_GAP_S,
-    DEFAULT_SPEED_PER_PROP_RATE,
-    MissionTables,
-    RawLog,
     build_tables,
     check_grid_settings,
-    write_tables,
 )
+from pipeline.archive.raw_log import RawLog
+from pipeline.archive.store import write_tables
 from pipeline.errors import ArchiveError
 
 _CSV_SIGNATURE = ",".join(HEADER_START).encode()
@@ -54,7 +52,7 @@ class IngestOutcome:
     outputs: tuple[Path, Path] | None
 
 
-def read_log(path: str | Path, *, vehicle: str | None = None) -> RawLog:
+def read_log(path: str | Path, *, vehicle: str | None = None, sha256: str | None = None) -> RawLog:
     """Read an LRAUV log, NetCDF4 or ``unserialize`` CSV, recognised by its first bytes.
 
     Parameters
@@ -63,6 +61,8 @@ def read_log(path: str | Path, *, vehicle: str | None = None) -> RawLog:
         Log file (``.nc4`` or ``.csv``; the content decides, not the suffix).
     vehicle
         Vehicle name used only when neither the archive path nor the log names one.
+    sha256
+        The file's checksum when the caller has it already (else the reader computes it).
 
     Raises
     ------
@@ -79,22 +79,14 @@ def read_log(path: str | Path, *, vehicle: str | None = None) -> RawLog:
     if not head:
         raise ArchiveError(path, "empty file")
     if is_netcdf(head):
-        return read_nc4(path, vehicle=vehicle)
+        return read_nc4(path, vehicle=vehicle, sha256=sha256)
     if head == _CSV_SIGNATURE:
-        return read_csv_log(path, vehicle=vehicle)
+        return read_csv_log(path, vehicle=vehicle, sha256=sha256)
     raise ArchiveError(
         path,
         "not an LRAUV NetCDF4 or unserialize CSV log"
         f" ({path.suffix or 'no suffix'} file starting {head!r})",
     )
-
-
-def tabulate_log(path: str | Path, *, faults: Sequence[FaultInterval] = (),
-                 syslog: str | Path | None = None) -> MissionTables:
-    """One log's tables with the default grid: catalogued ``faults`` and the CRITICAL lines of ``syslog``
-    (default: the syslog beside the log, `syslog_for`) as labels."""
-    syslog = syslog if syslog is not None else syslog_for(path)
-    return build_tables(read_log(path), faults=list(faults), syslog_labels=read_syslog(syslog) if syslog else None)
 
 
 def _ingest_one(
@@ -105,7 +97,7 @@ def _ingest_one(
     grid_s: float,
     max_gap_s: float,
     faults: list[FaultInterval],
-    speed_per_prop_rate: float,
+    speed_per_prop_rate: float | None,
     produced: dict[str, Path],
 ) -> IngestOutcome:
     """Read, tabulate and write one log; every failure becomes an outcome, never partial output."""
@@ -143,7 +135,7 @@ def ingest_logs(
     grid_s: float = DEFAULT_GRID_S,
     max_gap_s: float = DEFAULT_MAX_GAP_S,
     faults_csv: str | Path | None = None,
-    speed_per_prop_rate: float = DEFAULT_SPEED_PER_PROP_RATE,
+    speed_per_prop_rate: float | None = None,
 ) -> list[IngestOutcome]:
     """Turn every log into ``<out_dir>/<mission>.state.parquet`` and ``.control.parquet``.
 
@@ -166,7 +158,8 @@ def ingest_logs(
     faults_csv
         Fault catalogue (``mission,start,end,kind,note``) whose intervals label the ``fault`` columns.
     speed_per_prop_rate
-        Propeller advance ratio for logs without speed or speed command [m/s per rad/s].
+        Propeller advance ratio for logs without speed or speed command [m/s per rad/s]; default each
+        log's vehicle's (`pipeline.archive.grid.vehicle_speed_per_prop_rate`).
 
     Returns
     -------

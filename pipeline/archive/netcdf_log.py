@@ -18,7 +18,7 @@ import netCDF4
 import numpy as np
 
 from pipeline.archive.discover import mission_identity
-from pipeline.archive.tables import LoggedSeries, RawLog, assemble_raw_log, shared_array
+from pipeline.archive.raw_log import LoggedSeries, RawLog, assemble_raw_log, shared_array
 from pipeline.atomic import atomic_path
 from pipeline.archive.units import VARIABLES, time_scale_and_offset
 from pipeline.errors import ArchiveError
@@ -90,7 +90,7 @@ def _logged_series(
     return LoggedSeries(name, str(getattr(variable, "units", "")), time_s, values)
 
 
-def read_nc4(path: str | Path, *, vehicle: str | None = None) -> RawLog:
+def read_nc4(path: str | Path, *, vehicle: str | None = None, sha256: str | None = None) -> RawLog:
     """Read an LRAUV ``.nc4`` log.
 
     Parameters
@@ -99,6 +99,8 @@ def read_nc4(path: str | Path, *, vehicle: str | None = None) -> RawLog:
         Log file.
     vehicle
         Vehicle name used only when neither the archive path nor the ``vehicle`` attribute names one.
+    sha256
+        The file's checksum when the caller has it already (else it is computed).
 
     Returns
     -------
@@ -126,7 +128,7 @@ def read_nc4(path: str | Path, *, vehicle: str | None = None) -> RawLog:
     except (OSError, RuntimeError) as error:
         raise ArchiveError(path, f"cannot read as NetCDF (truncated or corrupt?): {error}") from None
     mission = mission_identity(path, attrs.get("vehicle"), vehicle)
-    return assemble_raw_log(path, "nc4", logged, attrs=attrs, mission=mission)
+    return assemble_raw_log(path, "nc4", logged, attrs=attrs, mission=mission, sha256=sha256)
 
 
 def write_lrauv_nc4(

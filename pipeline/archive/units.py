@@ -75,7 +75,7 @@ class VariableSpec:
     Attributes
     ----------
     name
-        Canonical name used in :class:`~pipeline.archive.tables.RawLog` and the tables.
+        Canonical name used in :class:`~pipeline.archive.raw_log.RawLog` and the tables.
     quantity
         Physical quantity, which fixes the SI unit.
     paths

@@ -2,10 +2,9 @@
 evaluation across missions, and their versions in an MLflow registry (the reference's §2.4–2.5, §3.3–3.4).
 
 One path: tables → `mission_residuals` → `training_set` → `fit_classifier` / `evaluate_classifier` →
-`log_classifier`; `evaluate_archive` runs it for a whole archive, `score_log` applies a registered model
-to one log. Nothing here imports Dagster.
+`log_classifier`; `score_frame` applies a registered model to one mission's residuals. The archive runner
+(`pipeline.runner`) chains these stages with the others. Nothing here imports Dagster.
 """
-from pipeline.classify.archive import evaluate_archive, score_log
 from pipeline.classify.events import EpisodeOutcome, EventSummary, event_summary
 from pipeline.classify.figures import mission_figures, roc_figure, sigmoid_figure
 from pipeline.classify.indicators import indicator_frame, training_set
@@ -18,11 +17,12 @@ from pipeline.classify.pooled import (
 )
 from pipeline.classify.registry import ClassifierRun, load_model, log_classifier, ui_command
 from pipeline.classify.residuals import RESIDUAL_COLUMNS, mission_residuals
+from pipeline.classify.scoring import score_frame
 from pipeline.classify.settings import ClassifierSettings, ClassifyError, load_classifier_settings
 
 __all__ = [
     "RESIDUAL_COLUMNS", "ClassifierEvaluation", "ClassifierFit", "ClassifierRun", "ClassifierSettings",
-    "ClassifyError", "EpisodeOutcome", "EventSummary", "OperatingPoint", "evaluate_archive", "evaluate_classifier",
+    "ClassifyError", "EpisodeOutcome", "EventSummary", "OperatingPoint", "evaluate_classifier",
     "event_summary", "fit_classifier", "indicator_frame", "load_classifier_settings", "load_model", "log_classifier",
-    "mission_figures", "mission_residuals", "roc_figure", "score_log", "sigmoid_figure", "training_set", "ui_command",
+    "mission_figures", "mission_residuals", "roc_figure", "score_frame", "sigmoid_figure", "training_set", "ui_command",
 ]

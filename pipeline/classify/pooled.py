@@ -63,7 +63,7 @@ def _logit(training: pd.DataFrame, columns: tuple[str, ...], settings: Classifie
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         model = sm.Logit(y, design_matrix(training, columns))
-        kwargs: dict[str, Any] = {"disp": 0, "maxiter": int(settings.fit["max_iterations"])}
+        kwargs: dict[str, Any] = {"disp": 0, "maxiter": int(settings.fit.max_iterations)}
         if groups is not None:
             kwargs.update(cov_type="cluster", cov_kwds={"groups": groups})
         try:
@@ -114,7 +114,7 @@ class ClassifierFit:
 def fit_classifier(training: pd.DataFrame, indicator_set: str, settings: ClassifierSettings) -> ClassifierFit:
     """Fit logit(y) ~ β0 + β·x on every row of ``training`` (`training_set`), cluster-robust errors."""
     columns = settings.indicator_columns(indicator_set)
-    groups, cluster = cluster_groups(training, float(settings.fit["cluster_block_s"]))
+    groups, cluster = cluster_groups(training, float(settings.fit.cluster_block_s))
     results, caught = _logit(training, columns, settings, groups)
     ci = np.asarray(results.conf_int())
     coefficients = pd.DataFrame({
@@ -204,7 +204,7 @@ def out_of_fold_scores(training: pd.DataFrame, indicator_set: str,
                        settings: ClassifierSettings) -> tuple[np.ndarray, str, int, int]:
     """Scores of every row by a model fitted without its fold: (scores, scheme, folds, in-sample folds)."""
     columns = settings.indicator_columns(indicator_set)
-    groups, cluster = cluster_groups(training, float(settings.fit["cluster_block_s"]))
+    groups, cluster = cluster_groups(training, float(settings.fit.cluster_block_s))
     scheme = "leave-one-mission-out" if cluster == "mission" else "leave-one-block-out (one mission)"
     scores = np.full(len(training), np.nan)
     y = training["fault"].to_numpy()
@@ -230,11 +230,11 @@ def evaluate_scores(training: pd.DataFrame, scores: np.ndarray, indicator_set: s
     if np.unique(y).size < 2:
         raise ClassifyError(f"classifier {indicator_set}", "evaluation needs both fault and normal samples")
     kinds = training["fault_kind"].to_numpy(str)
-    limit = float(settings.evaluation["fpr_limit"])
+    limit = float(settings.evaluation.fpr_limit)
     strict, youden, fpr, tpr = operating_points(y, scores, limit)
     ev = settings.evaluation
-    events = event_summary(training, scores, strict.threshold, grace_s=float(ev["detection_grace_s"]),
-                           merge_s=float(ev["alarm_merge_s"]))
+    events = event_summary(training, scores, strict.threshold, grace_s=ev.detection_grace_s,
+                           merge_s=ev.alarm_merge_s)
     return ClassifierEvaluation(indicator_set, scheme, folds, in_sample_folds,
                                 tuple(sorted(training["mission"].astype(str).unique())), scores, y, kinds,
                                 float(roc_auc_score(y, scores)), strict, youden, limit, fpr, tpr,

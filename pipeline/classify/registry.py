@@ -150,11 +150,11 @@ def log_classifier(fit: ClassifierFit, evaluation: ClassifierEvaluation, *, trac
     training = evaluation.training  # the champion is re-scored on the rows the evaluation scored
     cfg = settings.mlflow
     name = settings.model_name(fit.indicator_set)
-    alias = str(cfg["champion_alias"])
+    alias = str(cfg.champion_alias)
     figures_dir = Path(figures_dir)
     roc_path = roc_figure([evaluation], figures_dir / f"roc_{fit.indicator_set}.png")
     sigmoid_path = sigmoid_figure(fit, training, figures_dir / f"sigmoid_{fit.indicator_set}.png",
-                                  bins=int(settings.evaluation["sigmoid_bins"])) if training is not None else None
+                                  bins=int(settings.evaluation.sigmoid_bins)) if training is not None else None
     with tracking(tracking_uri):
         client = MlflowClient(tracking_uri=tracking_uri, registry_uri=tracking_uri)
         champion_before, champion_auc = None, None
@@ -190,8 +190,8 @@ def log_classifier(fit: ClassifierFit, evaluation: ClassifierEvaluation, *, trac
                                                 remove_data=True)
             version = str(info.registered_model_version)
             promote = champion_before is None or (
-                champion_auc is not None and evaluation.auc >= champion_auc - float(cfg["auc_tolerance"]))
-            decision = "champion" if promote else str(cfg["challenger_tag"])
+                champion_auc is not None and evaluation.auc >= champion_auc - float(cfg.auc_tolerance))
+            decision = "champion" if promote else str(cfg.challenger_tag)
             mlflow.set_tags({"promotion": decision, "champion_version_before": champion_before or "none"})
             if champion_auc is not None:
                 mlflow.log_metric("champion_auc_before", champion_auc)

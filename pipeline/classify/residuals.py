@@ -25,12 +25,13 @@ import math
 import numpy as np
 import pandas as pd
 
-from pipeline.archive.tables import MissionTables
-from pipeline.calibrate import (CalibrationSettings, MissionData, initial_state_steps, kinematic_depth_rate,
-                                mission_data)
+from pipeline.archive.grid import MissionTables
+from pipeline.calibrate import initial_state_steps
+from pipeline.calibration_settings import CalibrationSettings
+from pipeline.mission_data import MissionData, kinematic_depth_rate, mission_data, runs_of
 from pipeline.classify.settings import ClassifierSettings, load_classifier_settings
-from pipeline.jit import kernel
 from pipeline.simulate import DEFAULT_FORCED_STATES, run_segments
+from pipeline.vehicle.actuators import servo_response
 from pipeline.vehicle.config import VehicleConfig
 from pipeline.vehicle.extensions import ModelExtensions
 from pipeline.vehicle.model import STATE_INDEX
@@ -40,12 +41,6 @@ RESIDUAL_COLUMNS = ("mission", "time", "depth_m", "depth_rate_m_s", "pitch_deg",
                     "pitch_residual_deg", "depth_rate_sim_m_s", "depth_rate_residual_m_s", "elevator_deg",
                     "elevator_saturated", "usable", "fault", "fault_kind", "episode")
 """Columns of `mission_residuals`, in order."""
-
-
-def runs_of(mask: np.ndarray) -> list[tuple[int, int]]:
-    """(start, end) sample indices of every maximal run of True in ``mask`` (end exclusive)."""
-    edges = np.diff(np.concatenate(([0], np.asarray(mask, dtype=np.int8), [0])))
-    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist()))
 
 
 def staggered_windows(mask: np.ndarray, restart: int, length: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -85,56 +80,20 @@ def staggered_windows(mask: np.ndarray, restart: int, length: int) -> tuple[np.n
     return np.concatenate(starts), np.concatenate(lengths), source
 
 
-@kernel
-def _slew(command, dt, rate, limit, initial):
-    out = np.empty_like(command)
-    x = initial
-    step = rate * dt
-    for i in range(command.shape[0]):
-        target = min(max(command[i], -limit), limit)
-        x += min(max(target - x, -step), step)
-        out[i] = x
-    return out
-
-
-def servo_response(command: np.ndarray, dt: float, rate: float, *, limit: float = math.inf,
-                   initial: float | None = None) -> np.ndarray:
-    """Position of a rate-limited servo following ``command``, clipped to ±``limit``.
-
-    Parameters
-    ----------
-    command : ndarray
-        Commanded position [rad or m]; NaN samples are not allowed (fill them first).
-    dt : float
-        Sample step [s].
-    rate : float
-        Slew rate [rad/s or m/s].
-    limit : float
-        Travel [rad or m].
-    initial : float, optional
-        Position at the first sample (default the first command).
-    """
-    command = np.ascontiguousarray(command, dtype=np.float64)
-    if command.size == 0:
-        return command.copy()
-    start = float(command[0] if initial is None else initial)
-    return _slew(command, float(dt), float(rate), float(limit), start)
-
-
-def commanded_controls(data: MissionData, tables: MissionTables, classifier: ClassifierSettings) -> MissionData:
-    """``data`` with the elevator and battery positions replaced by their servo-filtered commands.
+def commanded_controls(data: MissionData, tables: MissionTables, vehicle: VehicleConfig,
+                       classifier: ClassifierSettings) -> MissionData:
+    """``data`` with the elevator and battery positions replaced by their commands through the vehicle's
+    rate-limited servos (`pipeline.vehicle.actuators.servo_response`; the elevator clipped to its travel).
 
     Where ``elevator_cmd`` or ``mass_position_cmd`` is not logged (NaN) the measured position is used;
     with ``actuator_inputs: measured`` the data is returned unchanged.
     """
-    res = classifier.residuals
-    if res["actuator_inputs"] == "measured":
+    if classifier.residuals.actuator_inputs == "measured":
         return data
-    c = data.controls
+    c, vc = data.controls, vehicle.coefficients
     changes = {}
-    for name, column, rate, limit in (
-            ("elevator", "elevator_cmd", math.radians(res["elevator_rate_deg_s"]), math.radians(res["elevator_limit_deg"])),
-            ("mass_position", "mass_position_cmd", res["mass_position_rate_m_s"], math.inf)):
+    for name, column, rate, limit in (("elevator", "elevator_cmd", vc.elevator_rate, vc.elevator_limit),
+                                      ("mass_position", "mass_position_cmd", vc.mass_position_rate, math.inf)):
         measured = getattr(c, name)
         if column not in tables.control:
             continue
@@ -168,7 +127,7 @@ def usable_mask(data: MissionData, tables: MissionTables, settings: CalibrationS
     (a fault makes both), and uses no label: the scoring of an unlabelled log sees the same samples.
     """
     valid = tables.state["valid"].to_numpy(bool) & tables.control["valid"].to_numpy(bool)
-    return valid & np.isfinite(data.depth_rate) & (data.measured[:, Z] >= settings.windows["min_depth_m"])
+    return valid & np.isfinite(data.depth_rate) & (data.measured[:, Z] >= settings.windows.min_depth_m)
 
 
 def _settled_initial_states(vehicle: VehicleConfig, data: MissionData, extensions: ModelExtensions,
@@ -183,8 +142,8 @@ def _settled_initial_states(vehicle: VehicleConfig, data: MissionData, extension
     so a fault later in the window is not fitted away.
     """
     steps = initial_state_steps(settings)
-    free = settings.fit["free_initial_states"]
-    fitted = max(2, int(round(classifier.residuals["initial_state_fit_s"] / data.controls.dt)))
+    free = settings.fit.free_initial_states
+    fitted = max(2, int(round(classifier.residuals.initial_state_fit_s / data.controls.dt)))
     head = np.minimum(lengths, fitted)
     x0 = data.measured[starts]
     w = starts.size
@@ -215,8 +174,8 @@ def simulate_residual_windows(vehicle: VehicleConfig, data: MissionData, extensi
                               settings: CalibrationSettings) -> np.ndarray:
     """Simulated states of every sample from its oldest covering window: shape (N, 12), NaN where unusable."""
     dt = data.controls.dt
-    restart = max(1, int(round(classifier.residuals["restart_every_s"] / dt)))
-    length = max(restart, int(round(classifier.residuals["window_s"] / dt)))
+    restart = max(1, int(round(classifier.residuals.restart_every_s / dt)))
+    length = max(restart, int(round(classifier.residuals.window_s / dt)))
     starts, lengths, source = staggered_windows(usable, restart, length)
     states = np.full(data.measured.shape, np.nan)
     if starts.size == 0:
@@ -251,19 +210,19 @@ def mission_residuals(tables: MissionTables, vehicle: VehicleConfig, extensions:
         Columns `RESIDUAL_COLUMNS`: ``pitch_residual_deg`` = observed − simulated pitch [deg] (Eq. 2.14
         without the absolute value), ``depth_rate_residual_m_s`` = observed − simulated depth rate [m/s,
         positive down], ``elevator_saturated`` where |elevator| is within ``saturation_margin_deg`` of
-        ``elevator_limit_deg``, ``usable`` as `usable_mask`, ``fault`` 0/1 and ``fault_kind`` from the
+        the vehicle's ``elevator_limit``, ``usable`` as `usable_mask`, ``fault`` 0/1 and ``fault_kind`` from the
         catalogue, ``episode`` as `fault_episodes`. Simulated and residual columns are NaN where not usable.
     """
     classifier = classifier or load_classifier_settings()
     data = mission_data(tables, vehicle, settings)
     usable = usable_mask(data, tables, settings)
-    simulated = simulate_residual_windows(vehicle, commanded_controls(data, tables, classifier), extensions, usable,
+    simulated = simulate_residual_windows(vehicle, commanded_controls(data, tables, vehicle, classifier), extensions, usable,
                                           classifier, settings)
     pitch = np.degrees(np.where(tables.state["valid"].to_numpy(bool), tables.state["theta"].to_numpy(float), np.nan))
     pitch_sim = np.degrees(simulated[:, THETA])
     depth_rate_sim = kinematic_depth_rate(simulated)
     elevator = np.degrees(tables.control["elevator"].to_numpy(float))
-    limit = classifier.residuals["elevator_limit_deg"] - classifier.residuals["saturation_margin_deg"]
+    limit = math.degrees(vehicle.coefficients.elevator_limit) - classifier.residuals.saturation_margin_deg
     fault = tables.state["fault"].to_numpy(bool) if "fault" in tables.state else np.zeros(len(pitch), bool)
     kind = (tables.state["fault_kind"].fillna("").astype(str).to_numpy(object) if "fault_kind" in tables.state
             else np.full(len(pitch), "", dtype=object))

@@ -5,11 +5,12 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Mapping
 
 
+from pipeline.package import config_path
 from pipeline.errors import ConfigError, LrauvFddError
-from pipeline.yaml_file import read_yaml_mapping
+from pipeline.yaml_file import read_yaml_mapping, typed_section
 
 TRANSFORMS = ("identity", "negate", "abs")
 ACTUATOR_INPUTS = ("command", "measured")
@@ -29,15 +30,57 @@ class IndicatorSpec:
 
 
 @dataclass(frozen=True)
+class ResidualSettings:
+    """The residual simulation (``residuals:``)."""
+
+    window_s: float
+    restart_every_s: float
+    initial_state_fit_s: float
+    actuator_inputs: str
+    saturation_margin_deg: float
+
+
+@dataclass(frozen=True)
+class PooledFitSettings:
+    """The pooled logistic fit (``fit:``)."""
+
+    cluster_block_s: float
+    max_iterations: int
+
+
+@dataclass(frozen=True)
+class EvaluationSettings:
+    """Operating points and event scoring (``evaluation:``)."""
+
+    fpr_limit: float
+    detection_grace_s: float
+    alarm_merge_s: float
+    sigmoid_bins: int
+
+
+@dataclass(frozen=True)
+class MlflowSettings:
+    """The tracking store, names and champion rule (``mlflow:``)."""
+
+    experiment: str
+    model_name: str
+    tracking_uri: str
+    tracking_uri_env: str
+    champion_alias: str
+    challenger_tag: str
+    auc_tolerance: float
+
+
+@dataclass(frozen=True)
 class ClassifierSettings:
     """The contents of ``configs/classifiers.yaml`` (see that file for each meaning and unit)."""
 
-    residuals: Mapping[str, float]
+    residuals: ResidualSettings
     indicators: Mapping[str, IndicatorSpec]
     indicator_sets: Mapping[str, tuple[str, ...]]
-    fit: Mapping[str, float]
-    evaluation: Mapping[str, float]
-    mlflow: Mapping[str, Any]
+    fit: PooledFitSettings
+    evaluation: EvaluationSettings
+    mlflow: MlflowSettings
     source: Path
 
     def indicator_columns(self, indicator_set: str) -> tuple[str, ...]:
@@ -50,49 +93,40 @@ class ClassifierSettings:
 
     def model_name(self, indicator_set: str) -> str:
         """Registered model name of a set, e.g. ``lrauv-fault-simulated``."""
-        return str(self.mlflow["model_name"]).format(indicator_set=indicator_set)
+        return self.mlflow.model_name.format(indicator_set=indicator_set)
 
     def tracking_uri(self) -> str:
-        """The environment override if set, else the configured URI with ``{project}`` filled in."""
-        override = os.environ.get(str(self.mlflow["tracking_uri_env"]))
+        """The environment override if set, else the configured URI with ``{cwd}`` (the working directory)
+        filled in."""
+        override = os.environ.get(self.mlflow.tracking_uri_env)
         if override:
             return override
-        project = Path(__file__).resolve().parents[2]
-        return str(self.mlflow["tracking_uri"]).format(project=project.as_posix())
+        return self.mlflow.tracking_uri.format(cwd=Path.cwd().as_posix())
 
 
 def default_settings_path() -> Path:
-    return Path(__file__).resolve().parents[2] / "configs" / "classifiers.yaml"
-
-
-def _section(data: Mapping[str, Any], name: str, keys: tuple[str, ...], path: Path) -> Mapping[str, Any]:
-    section = data.get(name)
-    if not isinstance(section, dict):
-        raise ConfigError(path, f"{name}: missing section")
-    missing = [k for k in keys if k not in section]
-    if missing:
-        raise ConfigError(path, f"{name}.{missing[0]}: missing")
-    return MappingProxyType(dict(section))
+    return config_path("classifiers.yaml")
 
 
 def load_classifier_settings(path: str | Path | None = None) -> ClassifierSettings:
-    """Read the classifier settings (default ``configs/classifiers.yaml``).
+    """Read the classifier settings (default: the shipped ``configs/classifiers.yaml``).
 
     Raises
     ------
     ConfigError
-        One line naming the file and the key: a missing section or key, an unknown transform, or an
-        indicator set naming an unknown indicator.
+        One line naming the file and the key: a missing, unknown or mistyped key, an unknown transform,
+        or an indicator set naming an unknown indicator.
     """
     path = Path(path) if path is not None else default_settings_path()
     data = read_yaml_mapping(path)
-    residuals = _section(data, "residuals", ("window_s", "restart_every_s", "initial_state_fit_s", "actuator_inputs",
-                                             "elevator_rate_deg_s", "mass_position_rate_m_s",
-                                             "elevator_limit_deg", "saturation_margin_deg"), path)
-    if residuals["actuator_inputs"] not in ACTUATOR_INPUTS:
-        raise ConfigError(path, f"residuals.actuator_inputs: {residuals['actuator_inputs']!r} is not one of "
+    unknown = sorted(set(data) - {"residuals", "indicators", "indicator_sets", "fit", "evaluation", "mlflow"})
+    if unknown:
+        raise ConfigError(path, f"{unknown[0]}: unknown section")
+    residuals = typed_section(data, "residuals", ResidualSettings, path)
+    if residuals.actuator_inputs not in ACTUATOR_INPUTS:
+        raise ConfigError(path, f"residuals.actuator_inputs: {residuals.actuator_inputs!r} is not one of "
                                 f"{ACTUATOR_INPUTS}")
-    if not 0 < residuals["restart_every_s"] <= residuals["window_s"]:
+    if not 0 < residuals.restart_every_s <= residuals.window_s:
         raise ConfigError(path, "residuals: need 0 < restart_every_s <= window_s")
     indicators = {}
     for name, entry in (data.get("indicators") or {}).items():
@@ -118,10 +152,8 @@ def load_classifier_settings(path: str | Path | None = None) -> ClassifierSettin
         residuals=residuals,
         indicators=MappingProxyType(indicators),
         indicator_sets=MappingProxyType(sets),
-        fit=_section(data, "fit", ("cluster_block_s", "max_iterations"), path),
-        evaluation=_section(data, "evaluation", ("fpr_limit", "detection_grace_s", "alarm_merge_s",
-                                                 "sigmoid_bins"), path),
-        mlflow=_section(data, "mlflow", ("experiment", "model_name", "tracking_uri", "tracking_uri_env",
-                                         "champion_alias", "challenger_tag", "auc_tolerance"), path),
+        fit=typed_section(data, "fit", PooledFitSettings, path),
+        evaluation=typed_section(data, "evaluation", EvaluationSettings, path),
+        mlflow=typed_section(data, "mlflow", MlflowSettings, path),
         source=path,
     )

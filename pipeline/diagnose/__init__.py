@@ -7,34 +7,25 @@ the model, measure the gain.
 2. greedy forward selection over the catalogue of extensions, scored by leave-one-window-out
    cross-validation with a stopping rule (`selection`);
 3. identifiability: causes that this mission's data cannot separate form equivalence classes;
-4. the selected extensions become the mission's calibrated model (`write_calibrated_model`);
+4. the selected extensions become the mission's calibrated model (`Diagnosis.calibration`);
 5. the gain on held-out windows, which neither the fit nor the selection saw.
 """
 from __future__ import annotations
 
-import hashlib
-import json
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
-from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
-import yaml
 
-from pipeline.archive.tables import MissionTables
-from pipeline.atomic import atomic_path
-from pipeline.calibrate import (
-    EXTENSION_NAMES,
-    CalibrationSettings,
-    WindowProblem,
-    mission_data,
-    select_windows,
-)
+from pipeline.archive.grid import MissionTables
+from pipeline.calibrate import WindowProblem, select_windows
+from pipeline.calibration import CalibratedCause, Calibration
+from pipeline.calibration_settings import CalibrationSettings
 from pipeline.diagnose.analysis import WindowResiduals, independence, window_residuals
-from pipeline.diagnose.selection import UNITS, Cause, SelectionStep, forward_selection
+from pipeline.diagnose.selection import Cause, SelectionStep, forward_selection
+from pipeline.mission_data import mission_data
 from pipeline.vehicle.config import VehicleConfig
-from pipeline.vehicle.extensions import NEUTRAL, ModelExtensions
+from pipeline.vehicle.extensions import EXTENSION_NAMES, NEUTRAL, ModelExtensions
 
 
 @dataclass(frozen=True)
@@ -56,6 +47,11 @@ class Diagnosis:
     heldout_after: WindowResiduals
     correlations: Mapping[str, float] = field(default_factory=dict)
 
+    def calibration(self, *, code_version: str) -> Calibration:
+        """The mission's calibrated model: every extension's value and the named causes' intervals."""
+        causes = tuple(CalibratedCause(c.name, c.ci95) for c in self.causes)
+        return Calibration.create(self.mission, self.vehicle, self.extensions, causes, code_version=code_version)
+
     @property
     def baseline_bias_deg(self) -> float:
         return self.baseline_residuals.pitch_bias_deg
@@ -67,10 +63,9 @@ class Diagnosis:
             "windows_used": self.fit_windows + self.heldout_windows,
             "baseline": {"pitch_rmse_deg": self.baseline_residuals.pitch_rmse_deg,
                          "depth_rate_rmse_m_s": self.baseline_residuals.depth_rate_rmse},
-            "causes": [{"name": c.name, "estimate": c.estimate, "unit": c.unit, "ci95": list(c.ci95),
-                        "cv_gain_pitch_rmse_deg": c.cv_gain_pitch_rmse_deg} for c in self.causes],
+            "causes": [c.as_json() for c in self.causes],
             "equivalence_classes": [list(members) for members in self.equivalence_classes],
-            "parameters": self.extensions.as_dict(),
+            "parameters": self.extensions.in_units(),
             "heldout": {"windows": self.heldout_windows,
                         "pitch_rmse_deg_before": before.pitch_rmse_deg, "pitch_rmse_deg_after": after.pitch_rmse_deg,
                         "max_abs_error_deg_before": before.pitch_max_abs_deg,
@@ -107,35 +102,4 @@ def diagnose_mission(tables: MissionTables, vehicle: VehicleConfig, settings: Ca
     )
 
 
-def write_calibrated_model(diagnosis: Diagnosis, out_dir: Path, *, code_version: str) -> Path:
-    """Save the mission's calibrated model as ``<out_dir>/<mission>.calibration.yaml``.
-
-    The file names the vehicle configuration it extends (``base``), every extension's value and unit,
-    the named causes with their intervals, and a ``version``: the first 12 hex digits of the SHA-256 of
-    its content, so that two calibrations with the same result share a version.
-    """
-    content: dict[str, Any] = {
-        "mission": diagnosis.mission,
-        "base": [str(p) for p in diagnosis.vehicle.files],
-        "vehicle": diagnosis.vehicle.name,
-        "extensions": {name: {"value": float(getattr(diagnosis.extensions, name)), "unit": UNITS[name]}
-                       for name in EXTENSION_NAMES},
-        "causes": [{"name": c.name, "ci95": [float(v) for v in c.ci95]} for c in diagnosis.causes],
-        "code_version": code_version,
-    }
-    version = hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()[:12]
-    document = {"version": version, "created": datetime.now(timezone.utc).isoformat(timespec="seconds"), **content}
-    path = out_dir / f"{diagnosis.mission}.calibration.yaml"
-    with atomic_path(path) as tmp:
-        tmp.write_text(yaml.safe_dump(document, sort_keys=False))
-    return path
-
-
-def load_calibrated_model(path: str | Path) -> tuple[ModelExtensions, dict[str, Any]]:
-    """The extensions of a saved calibration and the whole document."""
-    document = yaml.safe_load(Path(path).read_text())
-    values = {name: float(entry["value"]) for name, entry in document["extensions"].items()}
-    return ModelExtensions(**values), document
-
-
-__all__ = ["Diagnosis", "diagnose_mission", "load_calibrated_model", "write_calibrated_model"]
+__all__ = ["Diagnosis", "diagnose_mission"]

@@ -1,6 +1,6 @@
 """Show what the simulation gets wrong: residuals against the regressors that tell causes apart.
 
-Each cause leaves its own fingerprint in the pitch residual (``shared/notes/diagnosis-methods.md``): an
+Each cause leaves its own fingerprint in the pitch residual (derived from the equations of motion): an
 elevator offset grows with speed², an x_G offset does not depend on speed, a lag peaks the
 residual–elevator cross-correlation off zero lag, backlash splits the residual by the direction the
 elevator moves, a damping error shows with q|q|.
@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pipeline.calibrate import THETA, U, Q, WindowProblem, kinematic_depth_rate
+from pipeline.calibrate import WindowProblem
+from pipeline.mission_data import Q, THETA, U, kinematic_depth_rate
 
 
 @dataclass(frozen=True)

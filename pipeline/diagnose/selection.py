@@ -22,11 +22,11 @@ from typing import Sequence
 import numpy as np
 from scipy import stats
 
-from pipeline.calibrate import CalibrationSettings, FitResult, MissionData, WindowProblem, fit
+from pipeline.calibrate import FitResult, WindowProblem, fit
+from pipeline.calibration_settings import CalibrationSettings
+from pipeline.mission_data import MissionData
 from pipeline.vehicle.config import VehicleConfig
-from pipeline.vehicle.extensions import CATALOGUE, NEUTRAL, actual_elevator
-
-UNITS = {spec.name: spec.unit for spec in CATALOGUE}
+from pipeline.vehicle.extensions import EXTENSION_NAMES, NEUTRAL, SPECS, actual_elevator
 
 
 @dataclass(frozen=True)
@@ -100,12 +100,23 @@ def jackknife_interval(replicates: np.ndarray, estimate: float, level: float = 0
 
 @dataclass(frozen=True)
 class Cause:
+    """A named cause: its estimate and 95 % interval in SI, and what it gained in cross-validation."""
+
     name: str
     estimate: float
-    unit: str
     ci95: tuple[float, float]
     cv_gain_pitch_rmse_deg: float
     t_statistic: float
+
+    @property
+    def unit(self) -> str:
+        """The catalogue's unit, in which `as_json` reports the estimate."""
+        return SPECS[self.name].unit
+
+    def as_json(self) -> dict[str, object]:
+        spec = SPECS[self.name]
+        return {"name": self.name, "estimate": spec.from_si(self.estimate), "unit": spec.unit,
+                "ci95": [spec.from_si(v) for v in self.ci95], "cv_gain_pitch_rmse_deg": self.cv_gain_pitch_rmse_deg}
 
 
 @dataclass(frozen=True)
@@ -179,7 +190,7 @@ def forward_selection(vehicle: VehicleConfig, data: MissionData, starts: np.ndar
                       settings: CalibrationSettings) -> Selection:
     """Greedy forward selection over the catalogue on the given windows (see the module docstring)."""
     sel = settings.selection
-    all_names = tuple(spec.name for spec in CATALOGUE)
+    all_names = EXTENSION_NAMES
     problem_all = _problem(vehicle, data, starts, length, all_names, settings)
     baseline_problem = _problem(vehicle, data, starts, length, (), settings)
     current = score_fit(baseline_problem, fit(baseline_problem))
@@ -188,26 +199,26 @@ def forward_selection(vehicle: VehicleConfig, data: MissionData, starts: np.ndar
     gains: dict[str, tuple[float, float]] = {}
     # Without enough windows there is no cross-validation, and nothing is named.
     visited = {frozenset()}
-    while problem_all.windows >= settings.windows["min_windows"]:
+    while problem_all.windows >= settings.windows.min_windows:
         candidates = [n for n in all_names if n not in current.fit.names]
-        if not candidates or len(current.fit.names) >= sel["max_causes"]:
+        if not candidates or len(current.fit.names) >= sel.max_causes:
             break
         ranked = [c for (c,) in _linearised_rank(problem_all, current.fit, [(c,) for c in candidates])]
-        ranked = ranked[: int(sel["refit_top"])]
+        ranked = ranked[: sel.refit_top]
         scored = [_refit(vehicle, data, starts, length, settings, current.fit, (c,)) for c in ranked]
         best_index = int(np.argmin([s.cv.total for s in scored]))
         best, added = scored[best_index], (ranked[best_index],)
         t, relative = _improvement(current.cv, best.cv)
-        accepted = t >= sel["min_t"] and relative >= sel["min_relative_gain"]
+        accepted = t >= sel.min_t and relative >= sel.min_relative_gain
         if not accepted and len(ranked) >= 2:
             # Two causes that partly cancel each other help little one at a time: look one step ahead.
             pairs = _linearised_rank(problem_all, current.fit,
                                      [(a, b) for i, a in enumerate(ranked) for b in ranked[i + 1:]])
             pair_scores = [_refit(vehicle, data, starts, length, settings, current.fit, pair)
-                           for pair in pairs[: int(sel["refit_top_pairs"])]]
+                           for pair in pairs[: sel.refit_top_pairs]]
             pair_index = int(np.argmin([s.cv.total for s in pair_scores]))
             pair_t, pair_relative = _improvement(current.cv, pair_scores[pair_index].cv)
-            if pair_t >= sel["min_t"] and pair_relative >= sel["min_relative_gain"]:
+            if pair_t >= sel.min_t and pair_relative >= sel.min_relative_gain:
                 best, added, t, relative, accepted = (pair_scores[pair_index], pairs[pair_index], pair_t,
                                                       pair_relative, True)
         steps.append(SelectionStep("+".join(added), best.cv.pitch_rmse_deg, t, relative, accepted))
@@ -227,10 +238,10 @@ def forward_selection(vehicle: VehicleConfig, data: MissionData, starts: np.ndar
     representation = input_representation_sd(vehicle, data, starts, length, settings, current.fit)
     for i, name in enumerate(current.fit.names):
         estimate = float(current.fit.values[i])
-        model_form = float(sel["model_form_fraction"]) * abs(estimate - getattr(NEUTRAL, name))
+        model_form = sel.model_form_fraction * abs(estimate - getattr(NEUTRAL, name))
         interval = jackknife_interval(current.cv.replicates[:, i], estimate,
                                       systematic_sd=math.hypot(float(representation[i]), model_form))
-        causes.append(Cause(name, estimate, UNITS[name], interval, gains[name][0], gains[name][1]))
+        causes.append(Cause(name, estimate, interval, gains[name][0], gains[name][1]))
     classes, advice, correlations = _equivalences(vehicle, data, starts, length, settings, current, baseline)
     return Selection(tuple(causes), current, baseline, tuple(steps), classes, advice, correlations)
 
@@ -248,7 +259,7 @@ def _drop_redundant(vehicle, data, starts, length, settings, current: ModelScore
             t, relative = _improvement(without.cv, current.cv)
             reduced.append((t, relative, name, without))
         t, relative, name, without = min(reduced, key=lambda item: item[0])
-        if t >= sel["min_t"] and relative >= sel["min_relative_gain"]:
+        if t >= sel.min_t and relative >= sel.min_relative_gain:
             break
         steps.append(SelectionStep(f"-{name}", without.cv.pitch_rmse_deg, t, relative, True))
         current = without
@@ -267,7 +278,7 @@ def input_representation_sd(vehicle, data: MissionData, starts, length, settings
     if not final.names:
         return np.zeros(0)
     dt = data.controls.dt
-    delay_s = float(settings.selection["timing_resolution_s"]) / math.sqrt(12.0)
+    delay_s = settings.selection.timing_resolution_s / math.sqrt(12.0)
     elevator = data.controls.elevator
     smoothed = np.convolve(np.pad(elevator, 1, mode="edge"), [0.25, 0.5, 0.25], mode="valid")
     base = _problem(vehicle, data, starts, length, final.names, settings)
@@ -293,7 +304,7 @@ def _equivalences(vehicle, data, starts, length, settings, final: ModelScore, ba
     correlations: dict[str, float] = {}
     if not final.fit.names:
         return (), advice, correlations
-    all_names = tuple(spec.name for spec in CATALOGUE)
+    all_names = EXTENSION_NAMES
     others = [n for n in all_names if n not in final.fit.names]
     joint_names = final.fit.names + tuple(others)
     joint = _problem(vehicle, data, starts, length, joint_names, settings)
@@ -305,13 +316,13 @@ def _equivalences(vehicle, data, starts, length, settings, final: ModelScore, ba
         for j, other in enumerate(others, start=len(final.fit.names)):
             rho = float(corr[i, j])
             correlations[f"{selected}+{other}"] = rho
-            if abs(rho) < sel["equivalence_correlation"]:
+            if abs(rho) < sel.equivalence_correlation:
                 continue
             rest = FitResult(tuple(n for n in final.fit.names if n != selected),
                              np.delete(final.fit.values, i), 0.0, 0, True)
             swapped = _refit(vehicle, data, starts, length, settings, rest, (other,))
             kept = (baseline.cv.total - swapped.cv.total) / max(baseline.cv.total - final.cv.total, 1e-300)
-            if kept >= sel["equivalence_gain_fraction"]:
+            if kept >= sel.equivalence_gain_fraction:
                 members.append(other)
                 key = "+".join(sorted((selected, other)))
                 advice[key] = settings.separating_data.get(key, "more varied manoeuvres")

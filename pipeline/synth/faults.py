@@ -341,4 +341,4 @@ def draw_hidden_effects(request: EffectsRequest, priors: Mapping[str, EffectPrio
             values[spec.name] = float(request.fixed[spec.name])
         elif spec.name in request.drawn or (request.draw_others and present):
             values[spec.name] = float(drawn)
-    return ModelExtensions(**values)
+    return ModelExtensions.from_units(values)

@@ -1,7 +1,9 @@
 """Closed-loop flight of the 6-DOF vehicle model: the yo-yo an LRAUV flies, with its controllers in the loop.
 
-The plant is `pipeline.vehicle.model.state_derivative_into` integrated by RK4 at a fine step Δt; the
-controller runs once per step and its outputs are held over the step (zero-order hold). What the
+The plant is `pipeline.vehicle.model.state_derivative_into` integrated by RK4 at a fine step Δt (the stage
+kernels of `pipeline.simulate`); the controller runs once per step and its outputs are held over the step
+(zero-order hold). The servos are `pipeline.vehicle.actuators.servo_step` with the vehicle's rates and
+travels. What the
 controller sees is what the vehicle logs (noisy, quantised sensors); what the plant receives is what
 acts (the actual elevator behind the hidden lag, play and offset, the physical hidden effects, faults).
 
@@ -40,14 +42,15 @@ from pipeline.jit import kernel
 from pipeline.synth.faults import BATTERY_STUCK, BOTTOMING, COLLISION, ELEVATOR_LOSS, ELEVATOR_STUCK, Fault
 from pipeline.vehicle.coefficients import VehicleCoefficients
 from pipeline.vehicle.config import VehicleConfig
+from pipeline.simulate import rk4_advance_into, rk4_stage_into
+from pipeline.vehicle.actuators import servo_step
 from pipeline.vehicle.extensions import ModelExtensions, delayed_sample, play_step
 from pipeline.vehicle.model import (
     STATE_INDEX,
     axial_drag_thrust,
     center_of_gravity_x,
     fin_force,
-    invert_spd_into,
-    mass_matrix_into,
+    inverse_mass_matrix_into,
     state_derivative_into,
     weight_and_buoyancy,
 )
@@ -72,7 +75,11 @@ _TWO_PI = 2.0 * math.pi
 
 
 class ControllerGains(NamedTuple):
-    """Controller, actuator and propulsion settings, SI, as the compiled kernel reads them.
+    """Controller settings, SI, as the compiled kernel reads them.
+
+    The servos' rates and travels and the propeller advance are properties of the vehicle
+    (`VehicleCoefficients`: ``elevator_rate``, ``elevator_limit``, ``rudder_rate``, ``rudder_limit``,
+    ``mass_position_min``, ``mass_position_max``, ``mass_position_rate``, ``speed_per_prop_rate``).
 
     Attributes
     ----------
@@ -87,8 +94,8 @@ class ControllerGains(NamedTuple):
         rate [rad/(rad/s)].
     pitch_integral_limit : float
         Bound of the pitch error integral [rad·s].
-    elevator_limit, elevator_rate, elevator_quantum : float
-        Elevator angle limit [rad], servo rate [rad/s], encoder resolution [rad] (0: none).
+    elevator_quantum : float
+        Encoder resolution of the elevator servo's report [rad] (0: none).
     trim_gain : float
         Battery trim rate per unit of low-passed elevator [m/(rad·s)].
     trim_filter_time : float
@@ -98,10 +105,8 @@ class ControllerGains(NamedTuple):
     mass_pitch_gain : float
         Battery command per rad of pitch error θ_m − θ_c [m/rad] (positive: forward when nose high), so
         that the battery shares the pitch control with the elevator.
-    mass_min, mass_max : float
-        Battery travel [m].
-    mass_rate, mass_deadband : float
-        Battery servo speed [m/s] and dead band [m].
+    mass_deadband : float
+        Battery servo dead band [m].
     trim_hold_error : float
         The trim stops integrating while the battery is further than this from its command [m]
         (anti-windup: a battery that cannot follow is not trimmed further).
@@ -110,12 +115,8 @@ class ControllerGains(NamedTuple):
         rate [rad/(rad/s)].
     heading_integral_limit : float
         Bound of the heading error integral [rad·s].
-    rudder_limit, rudder_rate : float
-        Rudder angle limit [rad] and servo rate [rad/s].
     speed_time_constant : float
         Lag of the propeller behind the speed command [s].
-    speed_per_prop_rate : float
-        Propeller advance: steady speed per propeller rate [m/s per rad/s].
     descend_mode, ascend_mode : float
         ``VerticalControl/verticalMode`` codes logged while descending and ascending.
     """
@@ -127,26 +128,18 @@ class ControllerGains(NamedTuple):
     pitch_ki: float
     pitch_kd: float
     pitch_integral_limit: float
-    elevator_limit: float
-    elevator_rate: float
     elevator_quantum: float
     trim_gain: float
     trim_filter_time: float
     mass_pitch_feedforward: float
     mass_pitch_gain: float
-    mass_min: float
-    mass_max: float
-    mass_rate: float
     mass_deadband: float
     trim_hold_error: float
     heading_kp: float
     heading_ki: float
     heading_kd: float
     heading_integral_limit: float
-    rudder_limit: float
-    rudder_rate: float
     speed_time_constant: float
-    speed_per_prop_rate: float
     descend_mode: float
     ascend_mode: float
 
@@ -241,8 +234,6 @@ class FlightSettings:
             raise SimulationError("synth settings", f"step_s {self.step_s!r} must be in (0, {MAX_STEP_S}] s")
         for name in ("fast_rate_hz", "slow_rate_hz"):
             _decimation(self.step_s, getattr(self, name), name)
-        if self.gains.elevator_quantum >= self.gains.elevator_rate * self.step_s:
-            raise SimulationError("synth settings", "elevator_quantum must be below one step of servo travel")
 
     @property
     def fast_every(self) -> int:
@@ -408,12 +399,6 @@ def _wrap_pi(angle: float) -> float:
 
 
 @kernel
-def _rate_limited(position: float, target: float, max_step: float) -> float:
-    """Move ``position`` towards ``target`` by at most ``max_step``."""
-    return position + min(max(target - position, -max_step), max_step)
-
-
-@kernel
 def _mark(first: np.ndarray, last: np.ndarray, f: int, k: int) -> None:
     """Note that fault ``f`` acted in step ``k``."""
     if first[f] < 0:
@@ -496,6 +481,194 @@ def _closed_loop_derivative(vc, ct, x, delta_e, delta_r, thrust, torque, x_g, we
 
 
 @kernel
+def _sense(x, noise):
+    """What the controller uses and the vehicle logs: measured depth [m], speed [m/s], pitch, roll,
+    heading [rad] (heading in [0, 2π)), pitch and yaw rate [rad/s], drawn in this order."""
+    depth_m = _quantise(x[8] + noise.depth * np.random.standard_normal(), noise.depth_quantum)
+    speed_m = x[0] + noise.speed * np.random.standard_normal()
+    pitch_m = _quantise(x[10] + noise.pitch * np.random.standard_normal(), noise.angle_quantum)
+    roll_m = _quantise(x[9] + noise.roll * np.random.standard_normal(), noise.angle_quantum)
+    heading_m = _quantise(_wrap_pi(x[11] + noise.heading * np.random.standard_normal()) % _TWO_PI,
+                          noise.angle_quantum)
+    q_m = x[4] + noise.rate * np.random.standard_normal()
+    r_m = x[5] + noise.rate * np.random.standard_normal()
+    return depth_m, speed_m, pitch_m, roll_m, heading_m, q_m, r_m
+
+
+@kernel
+def _faults_in_step(k, x, servo_e, lift_scale, reach, fault_kind, fault_start, fault_end, fault_value, armed,
+                    jam_angle, acting_first, acting_last):
+    """What the faults in their interval at step ``k`` do: (elevator jammed, jam angle [rad], battery stuck,
+    elevator lift scale, external pitch moment [N·m], seafloor depth [m], inf for none).
+
+    ``armed`` marks the faults that have started and wait for a condition; the step is marked as acting
+    for every fault that acts in it (a seafloor only once touched, see `_seafloor_contact`).
+    """
+    elevator_jammed = battery_stuck = False
+    jam_target = 0.0
+    elevator_lift = lift_scale
+    moment = 0.0
+    floor = math.inf
+    for f in range(fault_kind.shape[0]):
+        if fault_start[f] <= k < fault_end[f]:
+            kind = fault_kind[f]
+            acting = True
+            if kind == ELEVATOR_LOSS:
+                elevator_lift = lift_scale * fault_value[f]
+            elif kind == ELEVATOR_STUCK:
+                # the elevator jams within ±limit of neutral: the servo runs at its rate to the nearest
+                # such angle and stays there; the fault acts from the moment it stops
+                if not armed[f]:
+                    armed[f] = True
+                    jam_angle[f] = min(max(servo_e, -fault_value[f]), fault_value[f])
+                elevator_jammed = True
+                jam_target = jam_angle[f]
+                acting = servo_e == jam_angle[f]
+            elif kind == COLLISION:
+                moment += fault_value[f]
+            elif kind == BOTTOMING:
+                # the seafloor rises beneath the vehicle: it exists once the vehicle is above it
+                armed[f] = armed[f] or x[8] + reach < fault_value[f]
+                if armed[f]:
+                    floor = min(floor, fault_value[f])
+                acting = False
+            elif kind == BATTERY_STUCK:
+                battery_stuck = True
+            if acting:
+                _mark(acting_first, acting_last, f, k)
+    return elevator_jammed, jam_target, battery_stuck, elevator_lift, moment, floor
+
+
+@kernel
+def _scheduled(k, change_step, values, current, next_change):
+    """The command of a schedule at step ``k``: (value, index of the next change)."""
+    while next_change < change_step.shape[0] and change_step[next_change] <= k:
+        current = values[next_change]
+        next_change += 1
+    return current, next_change
+
+
+@kernel
+def _yoyo_target(descending, depth_m, depth_min, depth_max, flip_margin):
+    """(descending, depth target [m]): the envelope's bottom while descending, its top while ascending,
+    flipping once the measured depth ``depth_m`` [m] is within ``flip_margin`` [m] of the target."""
+    if descending and depth_m >= depth_max - flip_margin:
+        descending = False
+    elif not descending and depth_m <= depth_min + flip_margin:
+        descending = True
+    return descending, depth_max if descending else depth_min
+
+
+@kernel
+def _pid(error, integral, rate, kp, ki, kd, limit, integral_limit, dt):
+    """(command clipped to ±``limit``, error integral) of a PID with the derivative on the measured rate;
+    the integral moves only while the command is unsaturated or the error unwinds it."""
+    wanted = kp * error + ki * integral + kd * rate
+    command = min(max(wanted, -limit), limit)
+    if wanted == command or wanted * error < 0.0:
+        integral = min(max(integral + error * dt, -integral_limit), integral_limit)
+    return command, integral
+
+
+@kernel
+def _elevator_servo(position, command, jammed, jam_target, max_step, quantum, limit):
+    """Reported elevator [rad] after one step: towards the command at the servo rate, on the encoder grid
+    of ``quantum`` and within ±``limit``; a jammed servo runs unquantised to ``jam_target`` and stays."""
+    if jammed:
+        return servo_step(position, jam_target, max_step)
+    moved = servo_step(position, command, max_step)
+    return min(max(_quantise(moved, quantum), -limit), limit)
+
+
+@kernel
+def _acting_elevator(history, k, servo_e, shift, play, half_play, offset):
+    """The actuator between the servo's report and the water, lag → play → offset as `actual_elevator`
+    computes it offline: (play output, acting elevator [rad]). ``history`` is the ring buffer of reports."""
+    history[k % history.shape[0]] = servo_e
+    delayed = delayed_sample(history, k, shift)
+    play = delayed if k == 0 else play_step(play, delayed, half_play)
+    return play, play + offset
+
+
+@kernel
+def _battery(g, vc, dt, servo_e, pitch_cmd, pitch_error, stuck, elevator_filtered, trim, mass, mass_cmd,
+             moving):
+    """One step of the battery: trim on the low-passed logged elevator, the pitch feed-forward and share of
+    the pitch error, and the rate-limited mass servo with its dead band (none while ``stuck``).
+
+    Returns (filtered elevator [rad], trim [m], command [m], position [m], servo moving).
+    """
+    elevator_filtered += dt / g.trim_filter_time * (servo_e - elevator_filtered)
+    if abs(mass_cmd - mass) <= g.trim_hold_error:
+        trim = min(max(trim + g.trim_gain * elevator_filtered * dt, vc.mass_position_min), vc.mass_position_max)
+    mass_cmd = min(max(trim + g.mass_pitch_feedforward * pitch_cmd + g.mass_pitch_gain * pitch_error,
+                       vc.mass_position_min), vc.mass_position_max)
+    if not stuck:
+        if moving or abs(mass_cmd - mass) > g.mass_deadband:
+            mass = servo_step(mass, mass_cmd, vc.mass_position_rate * dt)
+            moving = mass != mass_cmd
+    else:
+        moving = False
+    return elevator_filtered, trim, mass_cmd, mass, moving
+
+
+@kernel
+def _propulsion(vc, time_constant, dt, prop_speed, speed_cmd):
+    """(propeller speed [m/s], thrust [N], torque [N·m]): a first-order lag of ``time_constant`` [s]
+    behind the speed command; thrust is the axial drag at the lagged speed (the reference's model)."""
+    prop_speed += dt / time_constant * (speed_cmd - prop_speed)
+    thrust = axial_drag_thrust(vc, prop_speed)
+    torque = vc.propeller_torque if prop_speed > 0.0 else 0.0
+    return prop_speed, thrust, torque
+
+
+@kernel
+def _seafloor_contact(ct, floor, x, k, fault_kind, fault_start, fault_end, armed, acting_first, acting_last):
+    """Normal force of the seafloor [N] (0 above it); a bottoming fault acts in every step of contact."""
+    contact = 0.0
+    if floor < math.inf:
+        _, contact = _contact_forces(ct, floor, x)
+        if contact > 0.0:
+            for f in range(fault_kind.shape[0]):
+                if fault_kind[f] == BOTTOMING and armed[f] and fault_start[f] <= k < fault_end[f]:
+                    _mark(acting_first, acting_last, f, k)
+    return contact
+
+
+@kernel
+def _all_finite(x):
+    """Whether every element of ``x`` is finite (a loop: no temporary array in the hot loop)."""
+    for j in range(x.shape[0]):
+        if not math.isfinite(x[j]):
+            return False
+    return True
+
+
+@kernel
+def _store(out, i, row):
+    """Column ``i`` of a stream (one row per signal) from the tuple ``row``."""
+    for j in range(len(row)):
+        out[j, i] = row[j]
+
+
+@kernel
+def _closed_loop_rk4_step(vc, ct, x, stage, slopes, dt, delta_e, delta_r, thrust, torque, x_g, weight,
+                          buoyancy, damping_scale, elevator_lift, rudder_lift, moment, floor, inverse_mass):
+    """RK4 over one step with the inputs held (zero-order hold), ``x`` advanced in place.
+
+    The stages run in a loop so that the inlined equations of motion are compiled once, not four times.
+    """
+    for s in range(4):
+        if s == 0:
+            stage[:] = x
+        else:
+            rk4_stage_into(x, slopes, s, dt, stage)
+        _closed_loop_derivative(vc, ct, stage, delta_e, delta_r, thrust, torque, x_g, weight, buoyancy,
+                                damping_scale, elevator_lift, rudder_lift, moment, floor, inverse_mass, slopes[s])
+    rk4_advance_into(x, slopes, dt)
+
+
+@kernel
 def _fly_kernel(vc, gains, noise, ct, elevator_terms, physical, depth_min, depth_max, speed_step, speed_values,
                 heading_step, heading_values, fault_kind, fault_start, fault_end, fault_value, x0, mass0, n_steps,
                 dt, fast_every, slow_every, pitch_guard, seed, fast_out, slow_out, acting_first, acting_last):
@@ -518,10 +691,10 @@ def _fly_kernel(vc, gains, noise, ct, elevator_terms, physical, depth_min, depth
     x = x0.copy()
     stage = np.empty(12)
     slopes = np.empty((4, 12))
-    n_faults = fault_kind.shape[0]
-    armed = np.zeros(n_faults, dtype=np.bool_)
-    jam_angle = np.zeros(n_faults)
+    armed = np.zeros(fault_kind.shape[0], dtype=np.bool_)
+    jam_angle = np.zeros(fault_kind.shape[0])
     reach = max(abs(ct.nose_x), abs(ct.tail_x)) + ct.hull_radius
+    elevator_step, rudder_step = vc.elevator_rate * dt, vc.rudder_rate * dt
     descending = True
     pitch_integral = heading_integral = 0.0
     servo_e = servo_r = 0.0
@@ -535,152 +708,50 @@ def _fly_kernel(vc, gains, noise, ct, elevator_terms, physical, depth_min, depth
     next_speed, next_heading = 1, 1
     last_xg = math.nan
     for k in range(n_steps):
-        # --- sensors: what the controller uses and the vehicle logs
-        depth_m = _quantise(x[8] + noise.depth * np.random.standard_normal(), noise.depth_quantum)
-        speed_m = x[0] + noise.speed * np.random.standard_normal()
-        pitch_m = _quantise(x[10] + noise.pitch * np.random.standard_normal(), noise.angle_quantum)
-        roll_m = _quantise(x[9] + noise.roll * np.random.standard_normal(), noise.angle_quantum)
-        heading_m = _quantise(_wrap_pi(x[11] + noise.heading * np.random.standard_normal()) % _TWO_PI,
-                              noise.angle_quantum)
-        q_m = x[4] + noise.rate * np.random.standard_normal()
-        r_m = x[5] + noise.rate * np.random.standard_normal()
+        depth_m, speed_m, pitch_m, roll_m, heading_m, q_m, r_m = _sense(x, noise)
+        elevator_jammed, jam_target, battery_stuck, elevator_lift, moment, floor = _faults_in_step(
+            k, x, servo_e, lift_scale, reach, fault_kind, fault_start, fault_end, fault_value, armed, jam_angle,
+            acting_first, acting_last)
+        speed_cmd, next_speed = _scheduled(k, speed_step, speed_values, speed_cmd, next_speed)
+        heading_cmd, next_heading = _scheduled(k, heading_step, heading_values, heading_cmd, next_heading)
 
-        # --- faults in their interval; `armed` marks those that have started and wait for a condition
-        elevator_jammed = battery_stuck = False
-        jam_target = 0.0
-        elevator_lift = lift_scale
-        moment = 0.0
-        floor = math.inf
-        for f in range(n_faults):
-            if fault_start[f] <= k < fault_end[f]:
-                kind = fault_kind[f]
-                acting = True
-                if kind == ELEVATOR_LOSS:
-                    elevator_lift = lift_scale * fault_value[f]
-                elif kind == ELEVATOR_STUCK:
-                    # the elevator jams within ±limit of neutral: the servo runs at its rate to the nearest
-                    # such angle and stays there; the fault acts from the moment it stops
-                    if not armed[f]:
-                        armed[f] = True
-                        jam_angle[f] = min(max(servo_e, -fault_value[f]), fault_value[f])
-                    elevator_jammed = True
-                    jam_target = jam_angle[f]
-                    acting = servo_e == jam_angle[f]
-                elif kind == COLLISION:
-                    moment += fault_value[f]
-                elif kind == BOTTOMING:
-                    # the seafloor rises beneath the vehicle: it exists once the vehicle is above it, and
-                    # the fault acts while the hull touches it (marked below)
-                    armed[f] = armed[f] or x[8] + reach < fault_value[f]
-                    if armed[f]:
-                        floor = min(floor, fault_value[f])
-                    acting = False
-                elif kind == BATTERY_STUCK:
-                    battery_stuck = True
-                if acting:
-                    _mark(acting_first, acting_last, f, k)
-
-        # --- schedules
-        while next_speed < speed_step.shape[0] and speed_step[next_speed] <= k:
-            speed_cmd = speed_values[next_speed]
-            next_speed += 1
-        while next_heading < heading_step.shape[0] and heading_step[next_heading] <= k:
-            heading_cmd = heading_values[next_heading]
-            next_heading += 1
-
-        # --- vertical plane: yo-yo → depth loop → pitch loop → elevator servo
-        if descending and depth_m >= depth_max - g.flip_margin:
-            descending = False
-        elif not descending and depth_m <= depth_min + g.flip_margin:
-            descending = True
-        depth_cmd = depth_max if descending else depth_min
+        # vertical plane: yo-yo → depth loop → pitch loop → elevator servo → actuator → water
+        descending, depth_cmd = _yoyo_target(descending, depth_m, depth_min, depth_max, g.flip_margin)
         pitch_cmd = min(max(-g.depth_gain * (depth_cmd - depth_m), -g.pitch_limit), g.pitch_limit)
         pitch_error = pitch_m - pitch_cmd
-        wanted = g.pitch_kp * pitch_error + g.pitch_ki * pitch_integral + g.pitch_kd * q_m
-        elevator_cmd = min(max(wanted, -g.elevator_limit), g.elevator_limit)
-        if wanted == elevator_cmd or wanted * pitch_error < 0.0:
-            pitch_integral = min(max(pitch_integral + pitch_error * dt, -g.pitch_integral_limit),
-                                 g.pitch_integral_limit)
-        if elevator_jammed:
-            servo_e = _rate_limited(servo_e, jam_target, g.elevator_rate * dt)
-        else:
-            moved = _rate_limited(servo_e, elevator_cmd, g.elevator_rate * dt)
-            servo_e = min(max(_quantise(moved, g.elevator_quantum), -g.elevator_limit), g.elevator_limit)
-        # the actuator between the servo's report and the water: lag → play → offset (actual_elevator)
-        history[k % history.shape[0]] = servo_e
-        delayed = delayed_sample(history, k, shift)
-        play = delayed if k == 0 else play_step(play, delayed, half_play)
-        elevator_actual = play + offset
+        elevator_cmd, pitch_integral = _pid(pitch_error, pitch_integral, q_m, g.pitch_kp, g.pitch_ki, g.pitch_kd,
+                                            vc.elevator_limit, g.pitch_integral_limit, dt)
+        servo_e = _elevator_servo(servo_e, elevator_cmd, elevator_jammed, jam_target, elevator_step,
+                                  g.elevator_quantum, vc.elevator_limit)
+        play, elevator_actual = _acting_elevator(history, k, servo_e, shift, play, half_play, offset)
+        elevator_filtered, trim, mass_cmd, mass, mass_moving = _battery(
+            g, vc, dt, servo_e, pitch_cmd, pitch_error, battery_stuck, elevator_filtered, trim, mass, mass_cmd,
+            mass_moving)
 
-        # --- battery: trim on the mean logged elevator plus pitch feed-forward
-        elevator_filtered += dt / g.trim_filter_time * (servo_e - elevator_filtered)
-        if abs(mass_cmd - mass) <= g.trim_hold_error:
-            trim = min(max(trim + g.trim_gain * elevator_filtered * dt, g.mass_min), g.mass_max)
-        mass_cmd = min(max(trim + g.mass_pitch_feedforward * pitch_cmd + g.mass_pitch_gain * pitch_error,
-                           g.mass_min), g.mass_max)
-        if not battery_stuck:
-            if mass_moving or abs(mass_cmd - mass) > g.mass_deadband:
-                mass = _rate_limited(mass, mass_cmd, g.mass_rate * dt)
-                mass_moving = mass != mass_cmd
-        else:
-            mass_moving = False
-
-        # --- heading loop → rudder servo
         heading_error = _wrap_pi(heading_m - heading_cmd)
-        wanted = g.heading_kp * heading_error + g.heading_ki * heading_integral + g.heading_kd * r_m
-        rudder_cmd = min(max(wanted, -g.rudder_limit), g.rudder_limit)
-        if wanted == rudder_cmd or wanted * heading_error < 0.0:
-            heading_integral = min(max(heading_integral + heading_error * dt, -g.heading_integral_limit),
-                                   g.heading_integral_limit)
-        servo_r = _rate_limited(servo_r, rudder_cmd, g.rudder_rate * dt)
+        rudder_cmd, heading_integral = _pid(heading_error, heading_integral, r_m, g.heading_kp, g.heading_ki,
+                                            g.heading_kd, vc.rudder_limit, g.heading_integral_limit, dt)
+        servo_r = servo_step(servo_r, rudder_cmd, rudder_step)
+        prop_speed, thrust, torque = _propulsion(vc, g.speed_time_constant, dt, prop_speed, speed_cmd)
 
-        # --- propulsion: first-order lag of the speed command; thrust = axial drag at the lagged speed,
-        prop_speed += dt / g.speed_time_constant * (speed_cmd - prop_speed)
-        thrust = axial_drag_thrust(vc, prop_speed)
-        torque = vc.propeller_torque if prop_speed > 0.0 else 0.0
-
-        # --- the mass matrix changes only when the battery has moved
         x_g = center_of_gravity_x(vc, mass, cg_x_offset)
-        if x_g != last_xg:
-            mass_matrix_into(vc, x_g, matrix)
-            invert_spd_into(matrix, work, inverse_mass)
+        if x_g != last_xg:  # M changes only when the battery has moved
+            inverse_mass_matrix_into(vc, x_g, matrix, work, inverse_mass)
             last_xg = x_g
-
-        contact = 0.0
-        if floor < math.inf:
-            _, contact = _contact_forces(ct, floor, x)
-            if contact > 0.0:
-                for f in range(n_faults):
-                    if fault_kind[f] == BOTTOMING and armed[f] and fault_start[f] <= k < fault_end[f]:
-                        _mark(acting_first, acting_last, f, k)
+        contact = _seafloor_contact(ct, floor, x, k, fault_kind, fault_start, fault_end, armed, acting_first,
+                                    acting_last)
 
         if k % fast_every == 0:
-            i = k // fast_every
-            fast_out[0, i] = pitch_m
-            fast_out[1, i] = roll_m
-            fast_out[2, i] = heading_m
+            _store(fast_out, k // fast_every, (pitch_m, roll_m, heading_m))
         if k % slow_every == 0:
-            row = (depth_m, speed_m, x[6], x[7], servo_e, elevator_actual, servo_r, prop_speed / g.speed_per_prop_rate,
-                   mass, pitch_cmd, depth_cmd, elevator_cmd, mass_cmd,
-                   g.descend_mode if descending else g.ascend_mode, speed_cmd, heading_cmd, x[8], x[0], x[2], x[4],
-                   x[10], contact)
-            i = k // slow_every
-            for j in range(len(row)):
-                slow_out[j, i] = row[j]
+            _store(slow_out, k // slow_every, (
+                depth_m, speed_m, x[6], x[7], servo_e, elevator_actual, servo_r, prop_speed / vc.speed_per_prop_rate,
+                mass, pitch_cmd, depth_cmd, elevator_cmd, mass_cmd, g.descend_mode if descending else g.ascend_mode,
+                speed_cmd, heading_cmd, x[8], x[0], x[2], x[4], x[10], contact))
 
-        # --- RK4 over the step with the inputs held (zero-order hold); the stages run in a loop so that
-        # the inlined equations of motion are compiled once, not four times
-        for s in range(4):
-            weight_s = 0.0 if s == 0 else (0.5 * dt if s < 3 else dt)
-            for j in range(12):
-                stage[j] = x[j] + weight_s * slopes[s - 1, j] if s > 0 else x[j]
-            _closed_loop_derivative(vc, ct, stage, elevator_actual, servo_r, thrust, torque, x_g, weight, buoyancy,
-                                    damping_scale, elevator_lift, lift_scale, moment, floor, inverse_mass, slopes[s])
-        finite = True
-        for j in range(12):
-            x[j] += dt / 6.0 * (slopes[0, j] + 2.0 * slopes[1, j] + 2.0 * slopes[2, j] + slopes[3, j])
-            finite = finite and math.isfinite(x[j])
-        if not finite:
+        _closed_loop_rk4_step(vc, ct, x, stage, slopes, dt, elevator_actual, servo_r, thrust, torque, x_g,
+                              weight, buoyancy, damping_scale, elevator_lift, lift_scale, moment, floor, inverse_mass)
+        if not _all_finite(x):
             return STATUS_NOT_FINITE, k
         if abs(x[10]) > pitch_guard:
             return STATUS_PITCH_LIMIT, k
@@ -721,6 +792,8 @@ def fly(vehicle: VehicleConfig | VehicleCoefficients, plan: FlightPlan, extensio
     """
     vc = vehicle.coefficients if isinstance(vehicle, VehicleConfig) else vehicle
     dt = settings.step_s
+    if settings.gains.elevator_quantum >= vc.elevator_rate * dt:
+        raise SimulationError("synth settings", "elevator_quantum must be below one step of elevator servo travel")
     n_steps = int(round(plan.duration_s / dt))
     fast_every, slow_every = settings.fast_every, settings.slow_every
     fast = np.full((len(FAST_COLUMNS), -(-n_steps // fast_every)), np.nan)
@@ -733,7 +806,7 @@ def fly(vehicle: VehicleConfig | VehicleCoefficients, plan: FlightPlan, extensio
     first = np.full(len(faults), -1, dtype=np.int64)
     last = np.full(len(faults), -1, dtype=np.int64)
     status, reached = _fly_kernel(
-        vc, settings.gains, settings.noise, settings.contact, np.array(extensions.elevator_terms_si()),
+        vc, settings.gains, settings.noise, settings.contact, np.array(extensions.elevator_terms()),
         extensions.physical_terms(), float(plan.depth_min), float(plan.depth_max), _steps(plan.speed_change_s, dt),
         np.asarray(plan.speed_values, dtype=np.float64), _steps(plan.heading_change_s, dt),
         np.asarray(plan.heading_values, dtype=np.float64), kinds, _steps([f.start_s for f in faults], dt),

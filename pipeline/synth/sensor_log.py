@@ -12,7 +12,8 @@ them; this module decides *when* each variable is written and what goes wrong wi
 * bad timestamps per time base: NaN, 0, far future, a back-step (a stamp before its predecessor) and a
   duplicated sample (same stamp, same values), at random positions.
 
-Variables and units follow MBARI's ``unserialize`` output (see ``shared/notes/lrauv-logs.md``).
+Variables and units follow MBARI's ``unserialize`` output (one group per component, every variable with its
+own ``<name>_time`` coordinate and a ``units`` attribute).
 """
 from __future__ import annotations
 

@@ -18,6 +18,13 @@ fin_crossflow_drag, fin_min_drag, fin_oswald_efficiency
     CDC, Cd0 and e of the fin model: C_L = dCL·α + (CDC/ARE)·α|α|, C_D = Cd0 + C_L²/(π·ARE·e).
 fin_speed_cutoff
     Local flow speed [m/s] below which a fin makes no force (the fin model's guard against 0/0).
+elevator_rate, elevator_limit, rudder_rate, rudder_limit
+    Slew rate [rad/s] and travel either side of neutral [rad] of the elevator and rudder servos
+    (see `pipeline.vehicle.actuators`).
+mass_position_min, mass_position_max, mass_position_rate
+    Travel [m] (positive forward) and slew rate [m/s] of the movable battery (the mass shifter).
+speed_per_prop_rate
+    Propeller advance: steady surge speed per propeller rate [m/s per rad/s].
 """
 from __future__ import annotations
 
@@ -96,3 +103,11 @@ class VehicleCoefficients(NamedTuple):
     fin_stall_angle: float
     fin_speed_cutoff: float
     propeller_torque: float
+    speed_per_prop_rate: float
+    elevator_rate: float
+    elevator_limit: float
+    rudder_rate: float
+    rudder_limit: float
+    mass_position_min: float
+    mass_position_max: float
+    mass_position_rate: float

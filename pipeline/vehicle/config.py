@@ -12,6 +12,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
 
+from pipeline.package import config_path
 from pipeline.errors import ConfigError
 from pipeline.yaml_file import read_yaml_mapping
 from pipeline.vehicle.coefficients import VehicleCoefficients
@@ -137,8 +138,8 @@ def load_vehicle_config(path: str | Path) -> VehicleConfig:
 
 
 def default_vehicle_path() -> Path:
-    """``configs/vehicles/tethys.yaml`` of this checkout (the project's baseline model)."""
-    return Path(__file__).resolve().parents[2] / "configs" / "vehicles" / "tethys.yaml"
+    """The shipped ``configs/vehicles/tethys.yaml`` (the project's baseline model)."""
+    return config_path("vehicles", "tethys.yaml")
 
 
 def vehicle_for(name: str | None, default: VehicleConfig) -> VehicleConfig:

@@ -1,7 +1,9 @@
 """Named model extensions: the effects that calibration fits and diagnosis names.
 
 Each extension is a departure of the real vehicle from the configured model, with a fixed name, unit and
-sign (the catalogue of the calibration issue). The neutral value leaves the model as configured.
+sign. Inside the library every value is in SI (angles in rad); the catalogue's unit is the one of the
+settings files, reports and JSON (degrees for elevator angles), converted by `ExtensionSpec` at those edges
+only. The neutral value leaves the model as configured.
 
 | name                  | unit | meaning                                                              |
 |-----------------------|------|----------------------------------------------------------------------|
@@ -18,7 +20,8 @@ The first three act on the elevator signal (`actual_elevator`), the last four on
 from __future__ import annotations
 
 import math
-from dataclasses import astuple, dataclass, fields
+from dataclasses import dataclass, fields
+from typing import Mapping
 
 import numpy as np
 
@@ -27,17 +30,45 @@ from pipeline.jit import kernel
 
 @dataclass(frozen=True)
 class ExtensionSpec:
-    """Name, unit, neutral value and meaning of one model extension."""
+    """Name, unit, neutral value and meaning of one model extension.
+
+    ``si_per_unit`` turns a value in ``unit`` (settings files, reports, JSON) into SI: a value of 1 deg is
+    ``si_per_unit`` = π/180 rad inside the library.
+    """
 
     name: str
     unit: str
+    si_per_unit: float
     neutral: float
     meaning: str
+
+    def to_si(self, value: float) -> float:
+        return float(value) * self.si_per_unit
+
+    def from_si(self, value: float) -> float:
+        return float(value) / self.si_per_unit
+
+
+DEGREE = math.pi / 180.0
+
+CATALOGUE: tuple[ExtensionSpec, ...] = (
+    ExtensionSpec("elevator_offset", "deg", DEGREE, 0.0, "actual elevator = logged + offset"),
+    ExtensionSpec("elevator_backlash", "deg", DEGREE, 0.0,
+                  "full width of the play between logged and actual elevator (direction-dependent, with memory)"),
+    ExtensionSpec("elevator_lag", "s", 1.0, 0.0, "actual elevator(t) = logged elevator(t - lag)"),
+    ExtensionSpec("buoyancy_offset", "kg", 1.0, 0.0, "(B - W)/g; positive = vehicle light"),
+    ExtensionSpec("cg_x_offset", "m", 1.0, 0.0, "actual x_G - modelled x_G; positive forward"),
+    ExtensionSpec("pitch_damping_scale", "-", 1.0, 1.0, "actual Mqq / modelled Mqq"),
+    ExtensionSpec("lift_slope_scale", "-", 1.0, 1.0, "actual fin lift slope / modelled"),
+)
+SPECS: Mapping[str, ExtensionSpec] = {spec.name: spec for spec in CATALOGUE}
+EXTENSION_NAMES: tuple[str, ...] = tuple(SPECS)
 
 
 @dataclass(frozen=True)
 class ModelExtensions:
-    """Values of every model extension, in the catalogue's units (deg, s, kg, m, –)."""
+    """Values of every model extension in SI: elevator_offset and elevator_backlash [rad], elevator_lag [s],
+    buoyancy_offset [kg], cg_x_offset [m], the two scales [–]."""
 
     elevator_offset: float = 0.0
     elevator_backlash: float = 0.0
@@ -55,31 +86,35 @@ class ModelExtensions:
         if self.elevator_backlash < 0 or self.elevator_lag < 0:
             raise ValueError("elevator_backlash and elevator_lag cannot be negative")
 
+    @classmethod
+    def from_units(cls, values: Mapping[str, float]) -> "ModelExtensions":
+        """Extensions from values in the catalogue's units (deg, s, kg, m, –), e.g. from a settings file."""
+        unknown = set(values) - set(SPECS)
+        if unknown:
+            raise ValueError(f"unknown model extension(s) {sorted(unknown)}; known: {list(SPECS)}")
+        return cls(**{name: SPECS[name].to_si(value) for name, value in values.items()})
+
     def as_dict(self) -> dict[str, float]:
+        """Every value in SI, by name."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
-    def elevator_terms_si(self) -> tuple[float, float, float]:
+    def in_units(self) -> dict[str, float]:
+        """Every value in the catalogue's units (deg, s, kg, m, –), for reports and JSON."""
+        return {name: SPECS[name].from_si(value) for name, value in self.as_dict().items()}
+
+    def elevator_terms(self) -> tuple[float, float, float]:
         """(offset [rad], backlash width [rad], lag [s]) for `actual_elevator`."""
-        return math.radians(self.elevator_offset), math.radians(self.elevator_backlash), self.elevator_lag
+        return self.elevator_offset, self.elevator_backlash, self.elevator_lag
 
     def physical_terms(self) -> np.ndarray:
         """[buoyancy_offset kg, cg_x_offset m, pitch_damping_scale, lift_slope_scale] for the kernel."""
-        return np.array(astuple(self)[3:], dtype=np.float64)
+        return np.array([self.buoyancy_offset, self.cg_x_offset, self.pitch_damping_scale, self.lift_slope_scale],
+                        dtype=np.float64)
 
 
 NEUTRAL = ModelExtensions()
-
-CATALOGUE: tuple[ExtensionSpec, ...] = (
-    ExtensionSpec("elevator_offset", "deg", 0.0, "actual elevator = logged + offset"),
-    ExtensionSpec("elevator_backlash", "deg", 0.0,
-                  "full width of the play between logged and actual elevator (direction-dependent, with memory)"),
-    ExtensionSpec("elevator_lag", "s", 0.0, "actual elevator(t) = logged elevator(t - lag)"),
-    ExtensionSpec("buoyancy_offset", "kg", 0.0, "(B - W)/g; positive = vehicle light"),
-    ExtensionSpec("cg_x_offset", "m", 0.0, "actual x_G - modelled x_G; positive forward"),
-    ExtensionSpec("pitch_damping_scale", "-", 1.0, "actual Mqq / modelled Mqq"),
-    ExtensionSpec("lift_slope_scale", "-", 1.0, "actual fin lift slope / modelled"),
-)
-assert tuple(s.name for s in CATALOGUE) == tuple(f.name for f in fields(ModelExtensions))
+assert EXTENSION_NAMES == tuple(f.name for f in fields(ModelExtensions))
+assert all(SPECS[name].neutral == value for name, value in NEUTRAL.as_dict().items())
 
 
 @kernel

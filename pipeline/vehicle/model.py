@@ -21,7 +21,7 @@ same equations as plain Python (the benchmark compares the two).
 References
 ----------
 .. [1] B. Y. Raanan, "Fault detection for long-duration AUV missions with minimal human intervention",
-   MBARI internship report, 2014 (``shared/reference/raanan-2014-lrauv-fault-detection.md``).
+   MBARI internship report, 2014 (the reference; its MATLAB is public in braanan/lrauv.sim).
 .. [2] T. Prestero, "Verification of a six-degree of freedom simulation model for the REMUS autonomous
    underwater vehicle", MSc thesis, MIT/WHOI, 2001.
 .. [3] T. I. Fossen, "Handbook of Marine Craft Hydrodynamics and Motion Control", Wiley, 2011.
@@ -118,6 +118,17 @@ def invert_spd_into(a: np.ndarray, work: np.ndarray, out: np.ndarray) -> None:
                     for j in range(n):
                         work[row, j] -= factor * work[col, j]
                         out[row, j] -= factor * out[col, j]
+
+
+@kernel
+def inverse_mass_matrix_into(vc: VehicleCoefficients, x_g: float, matrix: np.ndarray, work: np.ndarray,
+                             out: np.ndarray) -> None:
+    """M⁻¹ at ``x_g`` [m] into ``out``; ``matrix`` and ``work`` are 6×6 scratch (no allocation).
+
+    The integrators call it only when the battery has moved x_G, as M depends on nothing else.
+    """
+    mass_matrix_into(vc, x_g, matrix)
+    invert_spd_into(matrix, work, out)
 
 
 def mass_matrix(vc: VehicleCoefficients, x_g: float) -> np.ndarray:

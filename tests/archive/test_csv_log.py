@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from pipeline.archive import build_tables, read_log
-from pipeline.archive.tables import CONTROL_MEASURED
+from pipeline.archive.grid import CONTROL_MEASURED
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "lrauv-app-csv"
 REAL_CSVS = sorted(DATA.glob("*/*.csv"))

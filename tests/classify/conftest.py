@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from filelock import FileLock
 
-from pipeline.classify import evaluate_archive
+from pipeline.runner import evaluate_archive
 from pipeline.synth import synthesise_archive
 
 DEFINITION = Path(__file__).with_name("archive.yaml")

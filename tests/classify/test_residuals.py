@@ -8,7 +8,8 @@ import pandas as pd
 import pytest
 
 from pipeline.classify import evaluate_classifier, fit_classifier, load_classifier_settings, mission_figures, training_set
-from pipeline.classify.residuals import RESIDUAL_COLUMNS, fault_episodes, servo_response, staggered_windows
+from pipeline.classify.residuals import RESIDUAL_COLUMNS, fault_episodes, staggered_windows
+from pipeline.vehicle.actuators import servo_response
 
 
 def test_every_sample_comes_from_a_window_at_least_one_restart_old():

@@ -6,7 +6,7 @@ import dagster as dg
 import numpy as np
 import pytest
 
-from assets.definitions import RESOURCES, defs
+from assets.definitions import defs
 from assets.io_managers import MissionStoreIOManager
 from assets.resources import ArchiveResource, MlflowResource, VehiclesResource
 from pipeline.synth import EffectsRequest, FaultRequest, MissionSpec, load_synth_settings, synthesise_mission
@@ -52,7 +52,7 @@ def mlflow_uri(tmp_path_factory) -> str:
 
 
 def make_resources(archive_root: Path, store: str, mlflow_uri: str) -> dict:
-    return {**RESOURCES,
+    return {**defs().resources,
             "io_manager": MissionStoreIOManager(root=store, format="parquet"),
             "document_io_manager": MissionStoreIOManager(root=store, format="json"),
             "archive": ArchiveResource(root=str(archive_root), layout="mbari"),
@@ -71,7 +71,7 @@ def resources(archive_root, store, mlflow_uri) -> dict:
 
 
 def all_assets() -> list:
-    return list(defs.assets) + list(defs.asset_checks)
+    return list(defs().assets) + list(defs().asset_checks)
 
 
 def materialise_mission(instance: dg.DagsterInstance, resources: dict, mission: str,

@@ -4,16 +4,16 @@ from datetime import datetime, timezone
 import dagster as dg
 import pytest
 
-from assets.definitions import defs
+from assets.definitions import defs as load_defs
 from assets.resources import ArchiveResource
 from conftest import START_S, synthesise
 from pipeline.synth import FaultRequest
 
 
 def tick(sensor_name: str, instance: dg.DagsterInstance, resources: dict | None = None, cursor: str | None = None):
-    sensor = defs.resolve_sensor_def(sensor_name)
+    sensor = load_defs().resolve_sensor_def(sensor_name)
     context = dg.build_sensor_context(instance=instance, cursor=cursor, resources=resources,
-                                      definitions=defs)
+                                      definitions=load_defs())
     # invoked directly: evaluate_tick would reject run requests for the partitions this very tick adds
     # (the daemon adds them first); a SkipReason comes back as a SensorResult without requests
     result = sensor(context)
@@ -52,8 +52,8 @@ def test_nightly_schedule_targets_exactly_the_unmaterialised_missions(materialis
     registered_only = ["tethys_209901010000_209901010100", "daphne_209901010000_209901010100"]
     instance.add_dynamic_partitions("missions", registered_only)
     try:
-        schedule = defs.resolve_schedule_def("nightly_schedule")
-        context = dg.build_schedule_context(instance=instance, repository_def=defs.get_repository_def(), 
+        schedule = load_defs().resolve_schedule_def("nightly_schedule")
+        context = dg.build_schedule_context(instance=instance, repository_def=load_defs().get_repository_def(), 
                                           scheduled_execution_time=datetime(2026, 12, 13, 2, tzinfo=timezone.utc))
         requests = schedule.evaluate_tick(context).run_requests
         assert sorted(r.partition_key for r in requests) == sorted(registered_only)

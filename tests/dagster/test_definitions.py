@@ -9,7 +9,7 @@ import dagster as dg
 import pytest
 import yaml
 
-from assets.definitions import defs
+from assets.definitions import defs as load_defs
 from assets.settings import load_dagster_settings
 from pipeline.errors import ConfigError
 
@@ -24,7 +24,7 @@ def test_code_location_loads_from_workspace():
 
 
 def test_definitions_hold_the_assets_partitions_jobs_and_automation():
-    graph = defs.resolve_asset_graph()
+    graph = load_defs().resolve_asset_graph()
     keys = {key.to_user_string() for key in graph.get_all_asset_keys()}
     classifiers = {k for k in keys if k.startswith("classifier_") and k != "classifier_evaluation"}
     assert MISSION_ASSETS <= keys and {"training_set", "classifier_evaluation"} <= keys
@@ -33,12 +33,12 @@ def test_definitions_hold_the_assets_partitions_jobs_and_automation():
         partitions = graph.get(dg.AssetKey(key)).partitions_def
         assert isinstance(partitions, dg.DynamicPartitionsDefinition) and partitions.name == "missions"
     assert graph.get(dg.AssetKey("training_set")).partitions_def is None
-    assert {j.name for j in defs.jobs} == {"mission_job", "pooled_job"}
-    assert {s.name for s in defs.sensors} == {"archive_sensor", "pooled_refit_sensor"}
-    assert [s.name for s in defs.schedules] == ["nightly_schedule"]
-    assert defs.executor.name == "multiprocess"
+    assert {j.name for j in load_defs().jobs} == {"mission_job", "pooled_job"}
+    assert {s.name for s in load_defs().sensors} == {"archive_sensor", "pooled_refit_sensor"}
+    assert [s.name for s in load_defs().schedules] == ["nightly_schedule"]
+    assert load_defs().executor.name == "multiprocess"
     for name in ("archive", "vehicles", "mlflow"):
-        assert isinstance(defs.resources[name], dg.ConfigurableResource)
+        assert isinstance(load_defs().resources[name], dg.ConfigurableResource)
     checks = {key.name for key in graph.asset_check_keys}
     assert {"schema_and_units", "converged", "heldout_gain_not_negative", "auc_not_below_champion"} <= checks
 

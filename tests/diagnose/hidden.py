@@ -17,7 +17,7 @@ from pipeline.vehicle.config import VehicleConfig
 
 BASE_SEED = int(os.environ.get("LRAUV_TEST_SEED", "20261213"))
 
-# Realistic sizes, in each effect's unit (the ranges; backlash as the reference's dead band).
+# Realistic sizes, in each effect's unit (sizes a vehicle engineer meets; backlash as the reference's dead band).
 SIZE_RANGES: dict[str, tuple[tuple[float, float], ...]] = {
     "elevator_offset": ((-3.0, -1.0), (1.0, 3.0)),
     "elevator_backlash": ((1.0, 3.0),),

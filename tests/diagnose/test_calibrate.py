@@ -1,17 +1,13 @@
+import math
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from pipeline.calibrate import (
-    CalibrationError,
-    WindowProblem,
-    fit,
-    load_calibration_settings,
-    mission_data,
-    select_windows,
-)
+from pipeline.calibrate import CalibrationError, WindowProblem, fit, select_windows
+from pipeline.calibration_settings import load_calibration_settings
+from pipeline.mission_data import mission_data
 from pipeline.diagnose.selection import cross_validate, jackknife_interval
 from pipeline.errors import ConfigError
 from pipeline.vehicle.extensions import ModelExtensions
@@ -33,7 +29,7 @@ def test_windows_avoid_gaps_faults_and_interleave_heldout(tethys, settings):
     windows = select_windows(data, settings)
     every = np.sort(np.concatenate([windows.fit_starts, windows.heldout_starts]))
     length = windows.length
-    assert length == round(settings.windows["length_s"] / data.controls.dt)
+    assert length == round(settings.windows.length_s / data.controls.dt)
     for start in every:
         block = slice(start, start + length)
         assert data.usable[block].all()
@@ -46,8 +42,8 @@ def test_short_log_gets_shorter_windows_and_no_usable_log_is_an_error(tethys, se
     short = open_loop_tables(tethys, ModelExtensions(), 0.05, seed=2)  # 3 min: too few full-length windows
     data = mission_data(short, tethys, settings)
     windows = select_windows(data, settings)
-    assert windows.length < round(settings.windows["length_s"] / data.controls.dt)
-    assert windows.fit_starts.size >= settings.windows["min_windows"]
+    assert windows.length < round(settings.windows.length_s / data.controls.dt)
+    assert windows.fit_starts.size >= settings.windows.min_windows
     shallow = open_loop_tables(tethys, ModelExtensions(), 0.25, seed=2)
     shallow.state["z"] = 0.5
     with pytest.raises(CalibrationError, match="openloop_2: no window of normal flight"):
@@ -57,19 +53,19 @@ def test_short_log_gets_shorter_windows_and_no_usable_log_is_an_error(tethys, se
 def test_fit_recovers_a_random_offset_and_cv_matches_exact_refits(tethys, settings):
     rng = np.random.default_rng(20261213)
     truth = float(rng.choice([-1, 1]) * rng.uniform(1.0, 3.0))
-    tables = open_loop_tables(tethys, ModelExtensions(elevator_offset=truth), 2.0, seed=3)
+    tables = open_loop_tables(tethys, ModelExtensions.from_units({"elevator_offset": truth}), 2.0, seed=3)
     data = mission_data(tables, tethys, settings)
     windows = select_windows(data, settings)
     problem = WindowProblem(tethys, data, windows.fit_starts, windows.length, ["elevator_offset"], settings)
     result = fit(problem)
-    assert result.values[0] == pytest.approx(truth, abs=0.02), f"truth {truth}"
+    assert math.degrees(result.values[0]) == pytest.approx(truth, abs=0.02), f"truth {truth}"
     residual, jacobian = problem.residual_and_jacobian(result.values)
     cv = cross_validate(problem, result.values, residual, jacobian)
     for k in (0, problem.windows // 2):
         keep = np.delete(windows.fit_starts, k)
         exact = fit(WindowProblem(tethys, data, keep, windows.length, ["elevator_offset"], settings), result.values)
-        assert cv.replicates[k, 0] == pytest.approx(exact.values[0], abs=2e-3)
-    low, high = jackknife_interval(cv.replicates[:, 0], result.values[0])
+        assert math.degrees(cv.replicates[k, 0]) == pytest.approx(math.degrees(exact.values[0]), abs=2e-3)
+    low, high = jackknife_interval(np.degrees(cv.replicates[:, 0]), math.degrees(result.values[0]))
     assert low < truth < high and high - low < 0.1
 
 

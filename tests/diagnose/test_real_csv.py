@@ -1,8 +1,10 @@
 import json
 from pathlib import Path
 
+import yaml
+
+from pipeline.calibration import Calibration
 from pipeline.cli import main
-from pipeline.diagnose import load_calibrated_model
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "lrauv-app-csv" / "testYoYoCircle"
 
@@ -21,6 +23,8 @@ def test_real_lrauv_csvs_diagnose_with_non_negative_heldout_gain(tmp_path):
         mission = result["mission"]
         for suffix in (".md", ".regressors.png", ".heldout.png", ".xcorr.png"):
             assert (report / f"{mission}{suffix}").stat().st_size > 0
-        extensions, document = load_calibrated_model(report / f"{mission}.calibration.yaml")
-        assert extensions.as_dict() == result["parameters"]
+        path = report / f"{mission}.calibration.yaml"
+        document = yaml.safe_load(path.read_text())
+        assert {name: entry["value"] for name, entry in document["extensions"].items()} == result["parameters"]
+        assert Calibration.read(path).version == document["version"]
         assert len(document["version"]) == 12 and document["base"]

@@ -6,7 +6,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from pipeline.synth.archive import SynthSettings, load_synth_settings
+from pipeline.synth.settings import SynthSettings, load_synth_settings
 from pipeline.synth.faults import Fault
 from pipeline.synth.flight import FlightPlan, FlightRecord, draw_flight_plan, fly
 from pipeline.vehicle.config import VehicleConfig

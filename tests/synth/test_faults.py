@@ -43,12 +43,12 @@ def assert_identical_before(faulty, clean, start_s: float) -> None:
 
 
 @pytest.mark.parametrize("seed", [1, 2])
-def test_stuck_elevator_is_logged_constant_while_the_command_moves(flight, drawn_plan, settings, seed):
+def test_stuck_elevator_is_logged_constant_while_the_command_moves(flight, drawn_plan, settings, tethys, seed):
     fault, (label,), faulty, clean = counterfactual(flight, drawn_plan, settings, "elevator_stuck", seed)
     assert_identical_before(faulty, clean, fault.start_s)
     # the servo runs to the nearest angle within the jam limit and stops; the label starts there
-    gains = settings.flight.gains
-    travel_s = 2 * gains.elevator_limit / gains.elevator_rate
+    servo = tethys.coefficients
+    travel_s = 2 * servo.elevator_limit / servo.elevator_rate
     assert fault.start_s <= label.label_start_s <= fault.start_s + travel_s + settings.flight.step_s
     assert label.label_end_s == fault.end_s
     jam = window(faulty, label.label_start_s + settings.flight.step_s, fault.end_s)
@@ -186,7 +186,7 @@ def test_hidden_effects_follow_the_request_and_the_prior(settings, seed):
     # over many missions every effect appears about as often as its prior says, within its range
     draws = [draw_hidden_effects(EffectsRequest(draw_others=True), priors, rng) for _ in range(400)]
     for spec in CATALOGUE:
-        values = np.array([getattr(d, spec.name) for d in draws])
+        values = np.array([d.in_units()[spec.name] for d in draws])  # the priors are in the catalogue's units
         present = values != spec.neutral
         assert abs(present.mean() - priors[spec.name].probability) < 0.1, spec.name
         magnitude = np.abs(values[present]) if priors[spec.name].signed else values[present]

@@ -50,17 +50,18 @@ def test_closed_loop_flies_the_yoyo_envelope_at_commanded_pitch(flight, settings
 
 
 @pytest.mark.parametrize("seed", [1, 2])
-def test_actuators_stay_within_their_limits_and_speed_and_heading_follow(flight, settings, drawn_plan, seed):
+def test_actuators_stay_within_their_limits_and_speed_and_heading_follow(flight, settings, drawn_plan, tethys,
+                                                                         seed):
     plan = drawn_plan(seed, 3 * 3600.0)
     record = flight(plan, seed=seed)
-    g = settings.flight.gains
+    g, vc = settings.flight.gains, tethys.coefficients
     elevator, rudder = record.slow_column("elevator"), record.slow_column("rudder")
-    assert np.abs(elevator).max() <= g.elevator_limit + 1e-12
-    assert np.abs(elevator).max() > 0.5 * g.elevator_limit  # the flips do use the elevator
-    assert np.abs(np.diff(elevator)).max() <= g.elevator_rate * record.slow_step_s + g.elevator_quantum + 1e-12
-    assert np.abs(rudder).max() <= g.rudder_limit + 1e-12
+    assert np.abs(elevator).max() <= vc.elevator_limit + 1e-12
+    assert np.abs(elevator).max() > 0.5 * vc.elevator_limit  # the flips do use the elevator
+    assert np.abs(np.diff(elevator)).max() <= vc.elevator_rate * record.slow_step_s + g.elevator_quantum + 1e-12
+    assert np.abs(rudder).max() <= vc.rudder_limit + 1e-12
     mass = record.slow_column("mass_position")
-    assert g.mass_min - 1e-12 <= mass.min() and mass.max() <= g.mass_max + 1e-12
+    assert vc.mass_position_min - 1e-12 <= mass.min() and mass.max() <= vc.mass_position_max + 1e-12
 
     t, u = record.slow_time, record.slow_column("u")
     heading = record.fast_column("heading")[::int(round(record.slow_step_s / record.fast_step_s))]
@@ -86,10 +87,10 @@ def test_online_actuator_chain_is_actual_elevator_of_the_logged_elevator(flight,
     """The loop applies lag → play → offset online; offline `actual_elevator` of the log gives the same."""
     every_step = dataclasses.replace(settings.flight, slow_rate_hz=1.0 / settings.flight.step_s)
     plan = drawn_plan(4, 1800.0)
-    ext = ModelExtensions(elevator_offset=offset_deg, elevator_backlash=backlash_deg, elevator_lag=lag_s)
+    ext = ModelExtensions.from_units({"elevator_offset": offset_deg, "elevator_backlash": backlash_deg, "elevator_lag": lag_s})
     record = flight(plan, extensions=ext, flight_settings=every_step)
     logged, acting = record.slow_column("elevator"), record.slow_column("elevator_actual")
-    offset, backlash, lag = ext.elevator_terms_si()
+    offset, backlash, lag = ext.elevator_terms()
     expected = actual_elevator(logged, every_step.step_s, offset, backlash, lag)
     np.testing.assert_allclose(acting, expected, rtol=0, atol=1e-12)
     assert np.abs(acting - logged).max() > 1e-3  # the effect is there, and not in the log
@@ -98,7 +99,7 @@ def test_online_actuator_chain_is_actual_elevator_of_the_logged_elevator(flight,
 @pytest.mark.parametrize("seed", [1, 2])
 def test_elevator_offset_acts_but_is_not_logged(flight, settings, drawn_plan, seed):
     plan = drawn_plan(seed, 3600.0)
-    record = flight(plan, extensions=ModelExtensions(elevator_offset=-1.2), seed=seed)
+    record = flight(plan, extensions=ModelExtensions.from_units({"elevator_offset": -1.2}), seed=seed)
     difference = record.slow_column("elevator_actual") - record.slow_column("elevator")
     np.testing.assert_allclose(difference, math.radians(-1.2), atol=1e-12)
 
@@ -130,7 +131,7 @@ def test_elevator_backlash_depends_on_the_direction_of_motion(flight, settings, 
     width = 1.6
     every_step = dataclasses.replace(settings.flight, slow_rate_hz=1.0 / settings.flight.step_s)
     plan = drawn_plan(seed, 3600.0)
-    record = flight(plan, extensions=ModelExtensions(elevator_backlash=width), seed=seed, flight_settings=every_step)
+    record = flight(plan, extensions=ModelExtensions.from_units({"elevator_backlash": width}), seed=seed, flight_settings=every_step)
     logged = record.slow_column("elevator")
     difference = np.degrees(record.slow_column("elevator_actual") - logged)
     assert np.all(np.abs(difference) <= width / 2 + 1e-9)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from pipeline.archive import read_syslog, write_lrauv_nc4
-from pipeline.synth.archive import MissionSpec, synthesise_mission
+from pipeline.synth.mission import MissionSpec, synthesise_mission
 from pipeline.synth.faults import EffectsRequest, FaultRequest
 from pipeline.synth.sensor_log import BAD_TIMESTAMP_KINDS, LOGGED_VARIABLES, draw_gaps, log_flight
 

@@ -12,7 +12,7 @@ store:
   root: s3://lrauv-fdd/assets        # the object store behind the IO manager (UPath: s3://, gs://, az://)
   env: LRAUV_FDD_STORE
 vehicles:
-  folder: configs/vehicles           # shipped in the image
+  folder: "{configs}/vehicles"         # shipped in the image
   default: tethys
   env: LRAUV_FDD_VEHICLES
 mlflow:
@@ -22,7 +22,7 @@ mlflow:
   ui_port_env: LRAUV_FDD_MLFLOW_UI_PORT
 dagster_home:
   folder: /opt/dagster/dagster_home  # the Helm chart mounts the instance's dagster.yaml here
-  instance_config: configs/dagster/cluster/dagster.yaml
+  instance_config: "{configs}/dagster/cluster/dagster.yaml"
 automation:
   sensor_interval_s: 300
   nightly_cron: "0 2 * * *"

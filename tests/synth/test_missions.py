@@ -108,7 +108,7 @@ def test_demo_catalogue_and_truth_files_agree(demo):
     for mission in missions:
         truth = json.loads((root / "truth" / f"{mission.mission_id}.json").read_text())
         assert truth["mission"] == mission.mission_id and truth["seed"] == mission.seed
-        assert truth["hidden_effects"] == mission.extensions.as_dict()
+        assert truth["hidden_effects"] == mission.extensions.in_units()
         rows = sorted(by_mission.get(mission.mission_id, []), key=lambda r: r.start_s)
         truths = sorted(((f, label) for f in truth["faults"] for label in f["labels"]),
                         key=lambda item: item[1]["start_s"])

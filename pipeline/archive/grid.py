@@ -1,54 +1,32 @@
-"""From a raw log to uniform-grid ``state`` and ``control`` tables, and their Parquet files.
+"""From a raw log to ``state`` and ``control`` tables on one uniform grid: resampling, body rates,
+columns with their units and conventions, and fault and syslog labels.
 
-Both log readers hand their series to :func:`assemble_raw_log`, which converts units to SI, drops bad
-samples (counting them per variable) and checks the required variables, so both formats obey the same
-rules. :func:`build_tables` resamples onto one grid shared by both tables, derives body rates and
-labels, and records every assumption in the metadata that :func:`write_tables` stores in the Parquet
-schema under ``b"lrauv_fdd"``.
-
-Time sanity rules (every timestamp is seconds since 1970-01-01T00:00:00Z):
-
-* NaN, before 2000-01-01 or from 2100 on, or more than ``MAX_LOG_SPAN_S`` from the median time of the
-  whole log: ``bad_time``.
-* NaN or infinite value at a good time: ``non_finite_value``.
-* The fewest remaining samples are dropped so that times strictly increase (the longest increasing
-  subsequence is kept); duplicated times count here too: ``out_of_order``.
+:func:`build_tables` resamples onto one grid shared by both tables, derives body rates and labels, and
+records every assumption in the tables' metadata (stored with them by `pipeline.archive.store`).
 """
 from __future__ import annotations
 
-import hashlib
 import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
-import pyarrow as pa
-import pyarrow.parquet as pq
 
-from pipeline.archive.discover import FaultInterval, MissionIdentity, SyslogLabels
-from pipeline.archive.units import VARIABLES, si_factor
-from pipeline.atomic import atomic_path
-from pipeline.jit import kernel
+from pipeline.archive.discover import FaultInterval, SyslogLabels
+from pipeline.archive.raw_log import RawLog, Series
+from pipeline.archive.units import VARIABLES
 from pipeline.errors import ArchiveError
+from pipeline.vehicle.config import default_vehicle_path, load_vehicle_config, vehicle_for
 
 DEFAULT_GRID_S = 0.4
 """Grid step [s]: the LRAUV control cycle (2.5 Hz), the step the reference's simulator used."""
 DEFAULT_MAX_GAP_S = 5.0
 """Longest interval between samples that is interpolated across [s]."""
-DEFAULT_SPEED_PER_PROP_RATE = 1.0 / 31.4
-"""Propeller advance ratio [m/s per rad/s]: Tethys cruises near 1.0 m/s at 31.4 rad/s (300 rpm)."""
 DEFAULT_SYSLOG_WINDOW_S = 5.0
 """Half-width of the label around a syslog CRITICAL line [s], as in MBARI's labelling."""
 
-PLAUSIBLE_TIME_S = (946_684_800.0, 4_102_444_800.0)
-"""Timestamps outside [2000-01-01, 2100-01-01) are bogus (0, 1970, far future) [s since 1970]."""
-MAX_LOG_SPAN_S = 10 * 86_400.0
-"""A log file covers hours to a few days; a time further than this from its median is bogus [s]."""
-
-METADATA_KEY = b"lrauv_fdd"
 TIME_UNITS = "seconds since 1970-01-01T00:00:00Z"
 
 STATE_UNITS: dict[str, str] = {
@@ -84,248 +62,12 @@ CONVENTIONS = {
 
 
 @dataclass(frozen=True)
-class LoggedSeries:
-    """One variable as a reader found it: times [s since 1970] and values in the logged ``unit``."""
-
-    source: str
-    unit: str
-    time_s: np.ndarray
-    values: np.ndarray
-
-
-@dataclass(frozen=True)
-class Series:
-    """One variable after cleaning: strictly increasing ``time`` [s since 1970], ``values`` in SI."""
-
-    time: np.ndarray
-    values: np.ndarray
-    source: str
-    unit: str
-
-
-@dataclass(frozen=True)
-class RawLog:
-    """A log read into canonical variables.
-
-    Attributes
-    ----------
-    path
-        Log file.
-    format
-        ``"nc4"`` or ``"csv"``.
-    mission
-        Mission id and vehicle.
-    series
-        Canonical name (see :data:`pipeline.archive.units.VARIABLES`) to cleaned series in SI.
-    attrs
-        Global attributes of the log (empty for CSV).
-    provenance
-        ``sha256``, per-variable ``dropped_samples``, ``ignored_inputs`` and reader-specific entries.
-    """
-
-    path: str
-    format: str
-    mission: MissionIdentity
-    series: Mapping[str, Series]
-    attrs: Mapping[str, str]
-    provenance: Mapping[str, Any]
-
-
-@dataclass(frozen=True)
 class MissionTables:
     """The ``state`` and ``control`` tables of one mission on one grid, with their metadata."""
 
     state: pd.DataFrame
     control: pd.DataFrame
     metadata: dict[str, Any] = field(default_factory=dict)
-
-
-def sha256_of(path: str | Path) -> str:
-    """Hex SHA-256 checksum of a file."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
-@kernel
-def _longest_increasing_kernel(time: np.ndarray) -> np.ndarray:
-    """Patience sort: indices of a longest strictly increasing subsequence, O(n log n), compiled because a
-    three-week attitude stream has tens of millions of samples."""
-    n = time.shape[0]
-    tails = np.empty(n)
-    tail_index = np.empty(n, np.int64)
-    previous = np.empty(n, np.int64)
-    length = 0
-    for i in range(n):
-        t = time[i]
-        lo, hi = 0, length
-        while lo < hi:
-            mid = (lo + hi) // 2
-            if tails[mid] < t:
-                lo = mid + 1
-            else:
-                hi = mid
-        tails[lo] = t
-        tail_index[lo] = i
-        previous[i] = tail_index[lo - 1] if lo > 0 else -1
-        if lo == length:
-            length += 1
-    chain = np.empty(length, np.int64)
-    k = tail_index[length - 1] if length else -1
-    for j in range(length - 1, -1, -1):
-        chain[j] = k
-        k = previous[k]
-    return chain
-
-
-def _longest_increasing(time: np.ndarray) -> np.ndarray:
-    """Indices of a longest strictly increasing subsequence of ``time``."""
-    if np.all(np.diff(time) > 0):
-        return np.arange(len(time))
-    return _longest_increasing_kernel(np.ascontiguousarray(time, dtype=np.float64))
-
-
-def clean_series(
-    time_s: np.ndarray, values: np.ndarray, reference_s: float
-) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
-    """Drop bad samples by the module's time sanity rules.
-
-    Parameters
-    ----------
-    time_s
-        Sample times [s since 1970-01-01T00:00:00Z].
-    values
-        Sample values [SI].
-    reference_s
-        Median time of the whole log [s since 1970]; NaN makes every time bad.
-
-    Returns
-    -------
-    time, values, dropped
-        Kept samples with strictly increasing times, and the count dropped per reason.
-    """
-    low, high = PLAUSIBLE_TIME_S
-    with np.errstate(invalid="ignore"):
-        good_time = (time_s >= low) & (time_s < high) & (np.abs(time_s - reference_s) <= MAX_LOG_SPAN_S)
-    finite = np.isfinite(values)
-    kept_time, kept_values = time_s[good_time & finite], values[good_time & finite]
-    order = _longest_increasing(kept_time)
-    dropped = {
-        "bad_time": int(np.count_nonzero(~good_time)),
-        "non_finite_value": int(np.count_nonzero(good_time & ~finite)),
-        "out_of_order": len(kept_time) - len(order),
-    }
-    return kept_time[order], kept_values[order], dropped
-
-
-def _unusable_reason(total: int, dropped: Mapping[str, int], kept: int) -> str:
-    """Why a series has fewer than two usable samples, for messages."""
-    if total == 0:
-        return "no values (all NaN)"
-    if dropped["bad_time"] == total:
-        return f"all {total} timestamps bad"
-    if dropped["bad_time"] + dropped["non_finite_value"] == total:
-        return "all values NaN"
-    return f"only {kept} usable sample(s) of {total}"
-
-
-MEDIAN_SAMPLES_PER_SERIES = 100_000
-"""Timestamps per series that enter the log's median time: enough for a reference good to minutes, few
-enough that a three-week log does not copy all its times at once."""
-
-
-def shared_array(array: np.ndarray, pool: list[np.ndarray]) -> np.ndarray:
-    """An array of ``pool`` equal to ``array`` if there is one, else ``array`` (added to the pool).
-
-    Variables logged together carry equal time axes; sharing one array instead of a copy each keeps a
-    long log's memory down.
-    """
-    for other in pool:
-        if other.shape == array.shape and np.array_equal(other, array):
-            return other
-    pool.append(array)
-    return array
-
-
-def _log_median_time(logged: Mapping[str, LoggedSeries]) -> float:
-    """Median of the plausible timestamps of a log (evenly strided per series) [s since 1970]; NaN when
-    there are none."""
-    times = np.concatenate([s.time_s[:: max(1, len(s.time_s) // MEDIAN_SAMPLES_PER_SERIES)] for s in logged.values()])
-    low, high = PLAUSIBLE_TIME_S
-    with np.errstate(invalid="ignore"):
-        plausible = times[(times >= low) & (times < high)]
-    return float(np.median(plausible)) if len(plausible) else float("nan")
-
-
-def assemble_raw_log(
-    path: str | Path,
-    log_format: str,
-    logged: dict[str, LoggedSeries],
-    *,
-    attrs: Mapping[str, str],
-    mission: MissionIdentity,
-    extra_provenance: Mapping[str, Any] | None = None,
-) -> RawLog:
-    """Convert a reader's series to SI, clean them and check the required variables.
-
-    Parameters
-    ----------
-    path
-        Log file (named in errors, checksummed in the provenance).
-    log_format
-        ``"nc4"`` or ``"csv"``.
-    logged
-        Canonical name to the series as found in the log. Consumed: each raw series is removed once it
-        is cleaned, so that a long log is not held twice.
-    attrs
-        Global attributes of the log.
-    mission
-        Mission identity of the log.
-    extra_provenance
-        Reader-specific provenance entries.
-
-    Raises
-    ------
-    ArchiveError
-        If a required variable is absent or has fewer than two usable samples, or a unit is unknown
-        (for any variable, optional ones included).
-    """
-    absent = [spec.paths[0] for spec in VARIABLES if spec.required and spec.name not in logged]
-    if absent:
-        raise ArchiveError(path, f"missing required variable(s): {', '.join(absent)}")
-    reference_s = _log_median_time(logged)
-    cleaned_times: list[np.ndarray] = []
-    series: dict[str, Series] = {}
-    dropped: dict[str, dict[str, int]] = {}
-    ignored: dict[str, str] = {}
-    for spec in VARIABLES:
-        raw = logged.pop(spec.name, None)
-        if raw is None:
-            continue
-        values = np.asarray(raw.values, dtype=float)
-        if len(values):
-            values *= si_factor(raw.unit, spec.quantity, source=path, variable=raw.source)
-        time, values, dropped[spec.name] = clean_series(
-            np.asarray(raw.time_s, dtype=float), values, reference_s
-        )
-        time = shared_array(time, cleaned_times)
-        if len(time) >= 2:
-            series[spec.name] = Series(time, values, raw.source, raw.unit)
-            continue
-        reason = _unusable_reason(len(raw.values), dropped[spec.name], len(time))
-        if spec.required:
-            raise ArchiveError(path, f"required variable {raw.source}: {reason}")
-        ignored[spec.name] = f"{raw.source}: {reason}"
-    provenance = {
-        "format": log_format,
-        "sha256": sha256_of(path),
-        "dropped_samples": dropped,
-        "ignored_inputs": ignored,
-        **(extra_provenance or {}),
-    }
-    return RawLog(str(path), log_format, mission, series, dict(attrs), provenance)
 
 
 def uniform_grid(raw: RawLog, step_s: float) -> np.ndarray:
@@ -561,6 +303,12 @@ def _labels(
     return columns, metadata
 
 
+def vehicle_speed_per_prop_rate(vehicle: str | None) -> float:
+    """The propeller advance ratio [m/s per rad/s] of a vehicle's configuration (the shipped
+    ``configs/vehicles/<vehicle>.yaml``, else the baseline Tethys)."""
+    return vehicle_for(vehicle, load_vehicle_config(default_vehicle_path())).coefficients.speed_per_prop_rate
+
+
 def check_grid_settings(
     grid_s: float, max_gap_s: float, syslog_window_s: float = DEFAULT_SYSLOG_WINDOW_S
 ) -> None:
@@ -579,7 +327,7 @@ def build_tables(
     max_gap_s: float = DEFAULT_MAX_GAP_S,
     faults: Sequence[FaultInterval] | None = None,
     syslog_labels: SyslogLabels | None = None,
-    speed_per_prop_rate: float = DEFAULT_SPEED_PER_PROP_RATE,
+    speed_per_prop_rate: float | None = None,
     syslog_window_s: float = DEFAULT_SYSLOG_WINDOW_S,
 ) -> MissionTables:
     """Resample a raw log onto a uniform grid and assemble the ``state`` and ``control`` tables.
@@ -599,7 +347,7 @@ def build_tables(
         CRITICAL lines of the log's syslog.
     speed_per_prop_rate
         Propeller advance ratio used for ``u`` when neither speed through water nor a speed command
-        is logged [m/s per rad/s].
+        is logged [m/s per rad/s]; default the vehicle's (`vehicle_speed_per_prop_rate`).
     syslog_window_s
         Half-width of the ``syslog_critical`` label around each CRITICAL line [s].
 
@@ -617,6 +365,8 @@ def build_tables(
         If the required variables do not overlap in time.
     """
     check_grid_settings(grid_s, max_gap_s, syslog_window_s)
+    if speed_per_prop_rate is None:
+        speed_per_prop_rate = vehicle_speed_per_prop_rate(raw.mission.vehicle)
     time = uniform_grid(raw, grid_s)
     on_grid = {
         name: resample(
@@ -665,63 +415,3 @@ def build_tables(
     return MissionTables(state, control, json.loads(json.dumps(metadata)))
 
 
-def table_paths(out_dir: str | Path, mission_id: str) -> tuple[Path, Path]:
-    """``<out_dir>/<mission>.state.parquet`` and ``<out_dir>/<mission>.control.parquet``."""
-    out_dir = Path(out_dir)
-    return out_dir / f"{mission_id}.state.parquet", out_dir / f"{mission_id}.control.parquet"
-
-
-def _write_parquet(frame: pd.DataFrame, metadata: Mapping[str, Any], path: Path) -> None:
-    """Write a table with the mission metadata as JSON under :data:`METADATA_KEY`."""
-    table = pa.Table.from_pandas(frame, preserve_index=False)
-    schema_metadata = {**(table.schema.metadata or {}), METADATA_KEY: json.dumps(metadata).encode()}
-    pq.write_table(table.replace_schema_metadata(schema_metadata), path)
-
-
-def write_tables(tables: MissionTables, out_dir: str | Path) -> tuple[Path, Path]:
-    """Write both tables of a mission atomically.
-
-    Parameters
-    ----------
-    tables
-        Tables from :func:`build_tables`.
-    out_dir
-        Output folder, created if needed.
-
-    Returns
-    -------
-    state_path, control_path
-        ``<out_dir>/<mission>.state.parquet`` and ``<out_dir>/<mission>.control.parquet``.
-    """
-    state_path, control_path = table_paths(out_dir, tables.metadata["mission_id"])
-    with atomic_path(state_path) as state_tmp, atomic_path(control_path) as control_tmp:
-        _write_parquet(tables.state, tables.metadata, state_tmp)
-        _write_parquet(tables.control, tables.metadata, control_tmp)
-    return state_path, control_path
-
-
-def _read_parquet(path: Path) -> tuple[pd.DataFrame, dict[str, Any]]:
-    """One table and its mission metadata."""
-    try:
-        table = pq.read_table(path)
-    except (OSError, pa.ArrowException) as error:
-        raise ArchiveError(path, f"cannot read Parquet table: {error}") from None
-    encoded = (table.schema.metadata or {}).get(METADATA_KEY)
-    if encoded is None:
-        raise ArchiveError(path, f"no {METADATA_KEY.decode()} metadata: not written by write_tables")
-    return table.to_pandas(), json.loads(encoded)
-
-
-def read_tables(state_path: str | Path, control_path: str | Path) -> MissionTables:
-    """Read the tables written by :func:`write_tables`, metadata included.
-
-    Raises
-    ------
-    ArchiveError
-        If a file cannot be read, lacks the metadata, or the two files describe different missions.
-    """
-    state, state_meta = _read_parquet(Path(state_path))
-    control, control_meta = _read_parquet(Path(control_path))
-    if state_meta != control_meta:
-        raise ArchiveError(control_path, f"metadata differ from {state_path}: not the same mission")
-    return MissionTables(state, control, state_meta)

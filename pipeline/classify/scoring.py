@@ -1,0 +1,23 @@
+"""A registered classifier applied to one mission's residuals: the fault probability of every usable sample."""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from pipeline.classify.indicators import indicator_frame
+from pipeline.classify.pooled import design_matrix
+from pipeline.classify.registry import model_columns
+from pipeline.classify.settings import ClassifierSettings
+
+
+def score_frame(frame: pd.DataFrame, results: Any, settings: ClassifierSettings) -> pd.DataFrame:
+    """Fault probability of every usable row of a residual frame under fitted logit ``results``."""
+    indicators = indicator_frame(frame, settings)
+    usable = frame["usable"].to_numpy(bool) & np.isfinite(indicators.to_numpy()).all(axis=1)
+    probability = np.full(len(frame), np.nan)
+    if usable.any():
+        exog = design_matrix(indicators[usable], model_columns(results))
+        probability[usable] = np.asarray(results.predict(exog), float)
+    return pd.DataFrame({"time": frame["time"].to_numpy(float), "fault_probability": probability, "usable": usable})

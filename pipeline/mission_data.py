@@ -1,0 +1,141 @@
+"""A mission as the simulator sees it: the adapter from state and control tables to simulator inputs and
+measured states, used by calibration, diagnosis and the residuals alike.
+
+SNAME body axes (x forward, z down), SI units; the 12-state order of Eq. 2.9 (`STATE_NAMES`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+from scipy.ndimage import uniform_filter1d
+
+from pipeline.archive.grid import MissionTables
+from pipeline.calibration_settings import CalibrationSettings
+from pipeline.errors import CalibrationError
+from pipeline.simulate import ControlSeries
+from pipeline.vehicle.config import VehicleConfig
+from pipeline.vehicle.model import STATE_INDEX, STATE_NAMES, axial_drag_thrust
+
+U, V, W, P, Q, R, Z, PHI, THETA, PSI = (STATE_INDEX[k] for k in ("u", "v", "w", "p", "q", "r", "z", "phi",
+                                                                  "theta", "psi"))
+
+
+def runs_of(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(start, end) sample indices of every maximal run of True in ``mask`` (end exclusive)."""
+    edges = np.diff(np.concatenate(([0], np.asarray(mask, dtype=np.int8), [0])))
+    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist()))
+
+
+def kinematic_depth_rate(states: np.ndarray) -> np.ndarray:
+    """ż [m/s, positive down] of states (…, 12): −u sin θ + v cos θ sin φ + w cos θ cos φ."""
+    u, v, w = states[..., U], states[..., V], states[..., W]
+    phi, theta = states[..., PHI], states[..., THETA]
+    return -u * np.sin(theta) + v * np.cos(theta) * np.sin(phi) + w * np.cos(theta) * np.cos(phi)
+
+
+def smooth_ignoring_gaps(values: np.ndarray, samples: int) -> np.ndarray:
+    """Centred moving average over ``samples`` of the finite values only (normalised convolution): next to
+    a gap the mean is of the samples that exist, not pulled towards a fill value. NaN where none exist."""
+    finite = np.isfinite(values)
+    total = uniform_filter1d(np.where(finite, values, 0.0), samples, mode="nearest")
+    weight = uniform_filter1d(finite.astype(float), samples, mode="nearest")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(weight > 0, total / weight, np.nan)
+
+
+def _noise_sd(values: np.ndarray, floor: float) -> float:
+    """Measurement noise s.d. from second differences (a smooth signal's are ~0): sd(Δ²x)/√6."""
+    second = np.diff(values[np.isfinite(values)], 2)
+    if second.size < 10:
+        return floor
+    mad = np.median(np.abs(second - np.median(second))) / 0.6745
+    return max(float(mad / math.sqrt(6.0)), floor)
+
+
+@dataclass(frozen=True)
+class MissionData:
+    """One mission as the calibration sees it, on the tables' uniform grid.
+
+    Attributes
+    ----------
+    measured : ndarray, shape (N, 12)
+        Measured states (Eq. 2.9 order, SI); v, x, y are 0, w is the kinematic estimate, unlogged angles
+        and rates are 0 (level roll, no heading).
+    depth_rate : ndarray, shape (N,)
+        Observed depth rate [m/s].
+    usable : ndarray of bool
+        Valid samples of normal flight: no gap, no catalogued fault, below the surface, flying speed.
+    noise_pitch, noise_depth_rate : float
+        Measurement noise estimates [rad], [m/s] used as residual weights.
+    """
+
+    mission: str
+    time: np.ndarray
+    controls: ControlSeries
+    measured: np.ndarray
+    depth_rate: np.ndarray
+    usable: np.ndarray
+    fault: np.ndarray
+    noise_pitch: float
+    noise_depth_rate: float
+    exclusions: Mapping[str, int]
+
+
+def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: CalibrationSettings) -> MissionData:
+    """Turn a mission's state and control tables into simulator inputs and measured states.
+
+    The logged speed is smoothed over ``speed_smoothing_s`` before it is forced (speed through water is
+    the noisiest LRAUV sensor; the reference used the speed command instead); w and q, which only start the
+    windows, over ``initial_state_smoothing_s``. Thrust is the hull drag at
+    that speed, the reference's propulsion model; the propeller torque
+    acts while the propeller turns; the buoyancy engine enters relative to its median setting (a constant
+    departure from neutral is the ``buoyancy_offset`` extension).
+    """
+    state, control = tables.state, tables.control
+    mission = str(tables.metadata.get("mission_id", "mission"))
+    n = len(state)
+    if n < 3 or len(control) != n:
+        raise CalibrationError(mission, "state and control tables must share one grid of ≥ 3 samples")
+    time = state["time"].to_numpy(float)
+    dt = float(np.median(np.diff(time)))
+    column = lambda frame, name: (frame[name].to_numpy(float) if name in frame else np.full(n, np.nan))  # noqa: E731
+    fill = lambda values: np.where(np.isfinite(values), values, 0.0)  # noqa: E731
+    measured = np.zeros((n, len(STATE_NAMES)))
+    for name in ("u", "p", "q", "r", "z", "phi", "theta", "psi"):
+        measured[:, STATE_INDEX[name]] = fill(column(state, name))
+    smoothing = max(1, int(round(settings.inputs.speed_smoothing_s / dt)))
+    measured[:, U] = fill(smooth_ignoring_gaps(column(state, "u"), smoothing))
+    depth_rate = column(state, "depth_rate")
+    cos_term = np.cos(measured[:, THETA]) * np.cos(measured[:, PHI])
+    heave = (depth_rate + measured[:, U] * np.sin(measured[:, THETA])) / cos_term
+    settle = max(1, int(round(settings.inputs.initial_state_smoothing_s / dt)))
+    measured[:, W] = fill(smooth_ignoring_gaps(heave, settle))
+    measured[:, Q] = fill(smooth_ignoring_gaps(column(state, "q"), settle))
+
+    vc = vehicle.coefficients
+    propeller = fill(column(control, "propeller_rate"))
+    buoyancy = column(control, "buoyancy_volume")
+    buoyancy = fill(buoyancy - np.nanmedian(buoyancy)) if np.isfinite(buoyancy).any() else np.zeros(n)
+    controls = ControlSeries(dt, fill(column(control, "elevator")), fill(column(control, "rudder")),
+                             np.asarray(axial_drag_thrust(vc, measured[:, U]), float),
+                             np.where(np.abs(propeller) > 0, vc.propeller_torque, 0.0),
+                             fill(column(control, "mass_position")), buoyancy)
+
+    win = settings.windows
+    valid = state["valid"].to_numpy(bool) & control["valid"].to_numpy(bool) & np.isfinite(depth_rate)
+    fault = state["fault"].to_numpy(bool) if "fault" in state else np.zeros(n, bool)
+    shallow = measured[:, Z] < win.min_depth_m
+    slow = measured[:, U] < win.min_speed_m_s
+    steep = np.abs(np.degrees(measured[:, THETA])) > win.max_abs_pitch_deg
+    usable = valid & ~fault & ~shallow & ~slow & ~steep
+    exclusions = {"gap or invalid": int((~valid).sum()), "catalogued fault": int(fault.sum()),
+                  "at the surface": int(shallow.sum()), "too slow": int(slow.sum()),
+                  "pitch beyond limit": int(steep.sum())}
+    floor = settings.noise_floor
+    theta_obs = np.where(valid, column(state, "theta"), np.nan)
+    return MissionData(mission, time, controls, measured, depth_rate, usable, fault,
+                       _noise_sd(theta_obs, math.radians(floor.pitch_deg)),
+                       _noise_sd(np.where(valid, depth_rate, np.nan), floor.depth_rate_m_s), exclusions)

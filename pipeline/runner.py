@@ -1,0 +1,315 @@
+"""One runner for the chain of stages: log identity → tables → calibration and diagnosis → residuals →
+pooled classifiers.
+
+Each stage is one function of the stage before; the command line (`lrauv-fdd diagnose`, `evaluate`,
+`score`) and the Dagster assets call these same functions, so there is one path for the data.
+`evaluate_archive` runs the chain over a whole archive with a cache under ``data_dir``: ``tables/``
+(Parquet), ``calibration/<mission>/<key>/<mission>.calibration.yaml`` (the key hashes the tables' content,
+the calibration settings and the vehicle files, so a rerun on unchanged data reuses every calibration),
+``residuals/<mission>.parquet``, ``figures/``. A mission that fails at any stage is reported in one line and
+left out; the others finish.
+"""
+from __future__ import annotations
+
+import hashlib
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+import pandas as pd
+
+from pipeline.archive import (
+    LogIdentity,
+    MissionTables,
+    build_tables,
+    discover_logs,
+    find_fault_catalogue,
+    identify_log,
+    ingest_logs,
+    log_entry,
+    read_log,
+    read_syslog,
+    read_tables,
+)
+from pipeline.archive.discover import FaultInterval
+from pipeline.archive.store import table_paths
+from pipeline.atomic import atomic_path
+from pipeline.calibration import Calibration
+from pipeline.calibration_settings import CalibrationSettings, default_settings_path, load_calibration_settings
+from pipeline.classify.figures import mission_figures, roc_figure
+from pipeline.classify.indicators import training_set
+from pipeline.classify.pooled import ClassifierEvaluation, ClassifierFit, evaluate_classifier, fit_classifier
+from pipeline.classify.registry import ClassifierRun, load_model, log_classifier, ui_command
+from pipeline.classify.residuals import mission_residuals
+from pipeline.classify.scoring import score_frame
+from pipeline.classify.settings import ClassifierSettings, load_classifier_settings
+from pipeline.diagnose import Diagnosis, diagnose_mission
+from pipeline.errors import ArchiveError, LrauvFddError
+from pipeline.package import package_version
+from pipeline.vehicle.config import VehicleConfig, default_vehicle_path, load_vehicle_config, vehicle_for
+
+
+# --- the stages ----------------------------------------------------------------------------------------
+
+
+def mission_vehicle(log_vehicle: str | None, explicit: str | Path | None = None) -> VehicleConfig:
+    """The configuration a log is simulated with: ``explicit`` when given, else the shipped
+    ``configs/vehicles/<vehicle>.yaml`` of the vehicle that flew it, else the baseline Tethys."""
+    if explicit is not None:
+        return load_vehicle_config(explicit)
+    return vehicle_for(log_vehicle, load_vehicle_config(default_vehicle_path()))
+
+
+def tabulate(log: LogIdentity, vehicle: VehicleConfig, *, faults: Sequence[FaultInterval] = ()) -> MissionTables:
+    """The log's state and control tables on the default grid, labelled by the catalogued ``faults`` and the
+    CRITICAL lines of its syslog; speed from the propeller rate, where needed, by ``vehicle``'s advance ratio.
+    The log is read with the checksum its identity already holds.
+
+    Raises
+    ------
+    ArchiveError
+        If the log cannot be read, or names another mission than its identity.
+    """
+    raw = read_log(log.path, vehicle=log.vehicle, sha256=log.sha256)
+    if raw.mission.mission_id != log.mission_id:
+        raise ArchiveError(log.path, f"the log reads as mission {raw.mission.mission_id}, "
+                                     f"its archive entry as {log.mission_id}")
+    return build_tables(raw, faults=list(faults), syslog_labels=read_syslog(log.syslog) if log.syslog else None,
+                        speed_per_prop_rate=vehicle.coefficients.speed_per_prop_rate)
+
+
+def calibrate(tables: MissionTables, vehicle: VehicleConfig, settings: CalibrationSettings, *,
+              code_version: str) -> tuple[Diagnosis, Calibration]:
+    """Diagnose the mission and take its calibrated model (`pipeline.diagnose.diagnose_mission`)."""
+    diagnosis = diagnose_mission(tables, vehicle, settings)
+    return diagnosis, diagnosis.calibration(code_version=code_version)
+
+
+def residuals(tables: MissionTables, vehicle: VehicleConfig, calibration: Calibration,
+              settings: CalibrationSettings, classifier: ClassifierSettings) -> pd.DataFrame:
+    """The calibrated model simulated over the whole mission, and its residuals (`mission_residuals`)."""
+    return mission_residuals(tables, vehicle, calibration.extensions, settings, classifier=classifier)
+
+
+@dataclass(frozen=True)
+class PooledClassifier:
+    """One indicator set's pooled classifier: the fit, its leave-one-mission-out evaluation, its MLflow run."""
+
+    fit: ClassifierFit
+    evaluation: ClassifierEvaluation
+    run: ClassifierRun
+
+
+def pooled_classifier(training: pd.DataFrame, indicator_set: str, settings: ClassifierSettings, *,
+                      tracking_uri: str, experiment: str, params: dict[str, Any],
+                      figures_dir: Path) -> PooledClassifier:
+    """Fit, evaluate leave-one-mission-out, log and register one classifier (champion alias as configured)."""
+    fit = fit_classifier(training, indicator_set, settings)
+    evaluation = evaluate_classifier(training, indicator_set, settings)
+    run = log_classifier(fit, evaluation, tracking_uri=tracking_uri, experiment=experiment, params=params,
+                         figures_dir=figures_dir, settings=settings)
+    return PooledClassifier(fit, evaluation, run)
+
+
+# --- a whole archive -----------------------------------------------------------------------------------
+
+
+def calibration_key(tables: MissionTables, vehicle: VehicleConfig, settings_path: Path) -> str:
+    """Hex key of what a calibration depends on: the tables' content, the settings file, the vehicle files."""
+    digest = hashlib.sha256()
+    for frame in (tables.state, tables.control):
+        digest.update(pd.util.hash_pandas_object(frame, index=True).to_numpy().tobytes())
+    for path in (settings_path, *vehicle.files):
+        digest.update(Path(path).read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def cached_calibration(tables: MissionTables, vehicle: VehicleConfig, settings: CalibrationSettings,
+                       cache_dir: Path, *, settings_path: Path, code_version: str) -> Calibration:
+    """The mission's calibrated model, from the cache when its key matches, else by `calibrate`."""
+    mission = str(tables.metadata.get("mission_id", "mission"))
+    folder = cache_dir / mission / calibration_key(tables, vehicle, settings_path)
+    path = folder / f"{mission}.calibration.yaml"
+    if path.exists():
+        return Calibration.read(path)
+    _, calibration = calibrate(tables, vehicle, settings, code_version=code_version)
+    calibration.write(folder)
+    return calibration
+
+
+class _Progress:
+    """A tqdm bar on a terminal, plain lines otherwise, nothing when disabled."""
+
+    def __init__(self, total: int, enabled: bool) -> None:
+        self.enabled = enabled
+        self.bar = None
+        if enabled and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, unit="mission", file=sys.stderr)
+        self.total, self.done = total, 0
+
+    def line(self, text: str) -> None:
+        if not self.enabled:
+            return
+        if self.bar is not None:
+            self.bar.write(text, file=sys.stderr)
+        else:
+            print(text, file=sys.stderr, flush=True)
+
+    def step(self, mission: str, text: str) -> None:
+        self.done += 1
+        if self.bar is not None:
+            self.bar.set_postfix_str(mission)
+            self.bar.update(1)
+        self.line(f"[{self.done}/{self.total}] {mission}: {text}")
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def one_line(exc: BaseException) -> str:
+    """A stage's error as one line; anything else says it was unexpected."""
+    text = str(exc) if isinstance(exc, LrauvFddError) else f"unexpected {type(exc).__name__}: {exc}"
+    return " ".join(text.split())
+
+
+def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = None, data_dir: str | Path,
+                     vehicle: str | Path | None = None, tracking_uri: str | None = None, progress: bool = True,
+                     settings: ClassifierSettings | None = None, calibration_settings: str | Path | None = None,
+                     experiment: str | None = None) -> dict[str, Any]:
+    """Evaluate every mission of an archive and fit, evaluate and register the pooled classifiers.
+
+    Parameters
+    ----------
+    archive_root : str or Path
+        Archive to search for logs (`discover_logs`).
+    faults : str or Path, optional
+        Fault catalogue CSV (default: the archive's own, `find_fault_catalogue`).
+    data_dir : str or Path
+        Folder for tables, calibrations, residuals and figures (see the module docstring).
+    vehicle : str or Path, optional
+        Default vehicle YAML; a mission whose vehicle has ``<name>.yaml`` beside it uses that.
+    tracking_uri : str, optional
+        MLflow store (default `ClassifierSettings.tracking_uri`).
+    progress : bool
+        Report mission by mission on stderr (a tqdm bar on a terminal).
+
+    Returns
+    -------
+    dict
+        ``{"classifiers": {set: evaluation JSON + "run"}, "missions": N, "failed": [{"mission", "stage",
+        "error"}], "tracking_uri": ..., "mlflow_ui": ...}``.
+    """
+    settings = settings or load_classifier_settings()
+    root, data_dir = Path(archive_root), Path(data_dir)
+    tables_dir = data_dir / "tables"
+    catalogue = Path(faults) if faults is not None else find_fault_catalogue(root)
+    default_vehicle = load_vehicle_config(vehicle or default_vehicle_path())
+    settings_path = Path(calibration_settings) if calibration_settings else default_settings_path()
+    calibration_settings_ = load_calibration_settings(settings_path)
+    tracking_uri = tracking_uri or settings.tracking_uri()
+    code_version = package_version()
+    entries = discover_logs(root)
+    bar = _Progress(len(entries), progress)
+    frames, versions, failed = [], {}, []
+    for entry in entries:
+        stage = "ingest"
+        try:
+            state_path, control_path = table_paths(tables_dir, entry.mission_id)
+            newest = max([entry.path.stat().st_mtime] + ([catalogue.stat().st_mtime] if catalogue else []))
+            if not control_path.exists() or control_path.stat().st_mtime < newest:
+                outcome = ingest_logs([entry.path], tables_dir, faults_csv=catalogue)[0]
+                if not outcome.ok:
+                    raise ArchiveError(entry.path, (outcome.error or "ingestion failed").removeprefix(f"{entry.path}: "))
+            tables = read_tables(state_path, control_path)
+            mission_vehicle_ = vehicle_for(entry.vehicle, default_vehicle)
+            stage = "calibration"
+            calibration = cached_calibration(tables, mission_vehicle_, calibration_settings_, data_dir / "calibration",
+                                             settings_path=settings_path, code_version=code_version)
+            stage = "residuals"
+            frame = residuals(tables, mission_vehicle_, calibration, calibration_settings_, settings)
+            with atomic_path(data_dir / "residuals" / f"{entry.mission_id}.parquet") as tmp:
+                frame.to_parquet(tmp)
+            mission_figures(frame, data_dir / "figures")
+        except Exception as exc:  # noqa: BLE001 - one failing mission must not lose the others
+            message = one_line(exc)
+            failed.append({"mission": entry.mission_id, "stage": stage, "error": message})
+            bar.step(entry.mission_id, f"FAILED ({stage}): {message}")
+            continue
+        frames.append(frame)
+        versions[entry.mission_id] = calibration.version
+        usable = frame["usable"].to_numpy(bool)
+        bar.step(entry.mission_id, f"calibration {calibration.version}, {int(usable.sum())} usable samples, "
+                                   f"{int(frame['fault'].to_numpy()[usable].sum())} catalogued fault samples")
+    bar.close()
+    result: dict[str, Any] = {"classifiers": {}, "missions": len(frames), "failed": failed,
+                              "tracking_uri": tracking_uri, "mlflow_ui": ui_command(tracking_uri)}
+    if not frames:
+        return result
+    training = training_set(frames, settings)
+    evaluations = []
+    for indicator_set in settings.indicator_sets:
+        try:
+            pooled = pooled_classifier(training, indicator_set, settings, tracking_uri=tracking_uri,
+                                       experiment=experiment or settings.mlflow.experiment,
+                                       params={"calibration_versions": versions, "code_version": code_version,
+                                               "missions": sorted(versions)},
+                                       figures_dir=data_dir / "figures")
+        except LrauvFddError as exc:
+            result["classifiers"][indicator_set] = {"error": one_line(exc)}
+            bar.line(f"classifier {indicator_set}: FAILED: {one_line(exc)}")
+            continue
+        evaluation, run = pooled.evaluation, pooled.run
+        evaluations.append(evaluation)
+        summary = evaluation.as_json()
+        summary["coefficients"] = pooled.fit.coefficients.to_dict(orient="records")
+        summary["run"] = run.as_json()
+        result["classifiers"][indicator_set] = summary
+        bar.line(f"classifier {indicator_set}: LOMO AUC {evaluation.auc:.4f}, TPR {evaluation.at_fpr_limit.tpr:.3f} "
+                 f"at FPR {evaluation.at_fpr_limit.fpr:.4f}; version {run.version}"
+                 f"{' @' + settings.mlflow.champion_alias if run.champion else ' (challenger)'}")
+    if evaluations:
+        roc_figure(evaluations, data_dir / "figures" / "roc.png")
+    return result
+
+
+def score_log(log_path: str | Path, model_uri: str, *, vehicle: str | Path | None = None,
+              calibration: str | Path | None = None, tracking_uri: str | None = None,
+              settings: ClassifierSettings | None = None) -> pd.DataFrame:
+    """Fault probability over time of one log under a logged or registered classifier.
+
+    Parameters
+    ----------
+    log_path : str or Path
+        An LRAUV log (``.nc4`` or ``unserialize`` CSV); no fault catalogue is read.
+    model_uri : str
+        e.g. ``models:/lrauv-fault-simulated@champion``.
+    vehicle : str or Path, optional
+        Vehicle YAML (default: the log's vehicle if configured, else Tethys).
+    calibration : str or Path, optional
+        A ``<mission>.calibration.yaml``; without it the log is calibrated first (robust loss, with no
+        catalogue to leave faults out).
+    tracking_uri : str, optional
+        Store holding the model (default `ClassifierSettings.tracking_uri`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``time`` [s since 1970], ``fault_probability`` (NaN where the sample is not usable), ``usable``.
+    """
+    settings = settings or load_classifier_settings()
+    results = load_model(model_uri, tracking_uri or settings.tracking_uri())
+    log = identify_log(log_entry(log_path))
+    mission_vehicle_ = mission_vehicle(log.vehicle, vehicle)
+    tables = build_tables(read_log(log.path, sha256=log.sha256), faults=[],
+                          speed_per_prop_rate=mission_vehicle_.coefficients.speed_per_prop_rate)
+    calibration_settings = load_calibration_settings()
+    if calibration is not None:
+        model = Calibration.read(calibration)
+    else:
+        _, model = calibrate(tables, mission_vehicle_, calibration_settings, code_version=package_version())
+    frame = residuals(tables, mission_vehicle_, model, calibration_settings, settings)
+    return score_frame(frame, results, settings)
