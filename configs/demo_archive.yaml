@@ -6,6 +6,8 @@
 #   hidden_effects   `none` (default), `draw` (every effect by its prior in synth.yaml), or a mapping of
 #                    effect -> value (ModelExtensions units: deg, s, kg, m, -) or -> `draw` (present, value drawn)
 #   faults           a list of {kind, start_h, duration_s, value}; what is left out is drawn (synth.yaml `faults`)
+#   plant            a second-plant file (e.g. plants/gazebo_tethys.yaml): flown by pipeline/synth/second_plant.py
+#                    instead of the vehicle model, one hidden effect at most, no faults
 name: demo
 seed: 20130912
 settings: synth.yaml

@@ -133,7 +133,7 @@ def load_archive_definition(path: str | Path) -> ArchiveDefinition:
             clock += duration * 3600.0 + gap
         folder = deployment_folder(planned[0][0], planned[-1][0] + planned[-1][1])
         for start, duration, entry, mwhere in planned:
-            unknown = sorted(set(entry) - {"duration_h", "name", "hidden_effects", "faults"})
+            unknown = sorted(set(entry) - {"duration_h", "name", "hidden_effects", "faults", "plant"})
             if unknown:
                 raise ConfigError(source, f"{mwhere}: unknown key(s) {unknown}")
             faults = entry.get("faults") or []
@@ -144,6 +144,7 @@ def load_archive_definition(path: str | Path) -> ArchiveDefinition:
                 hidden_effects=_effects_request(entry.get("hidden_effects"), f"{mwhere}.hidden_effects", source),
                 faults=tuple(_fault_request(f, f"{mwhere}.faults[{i}]", source) for i, f in enumerate(faults)),
                 name=str(entry.get("name", "yoyo")), deployment=folder,
+                plant=None if entry.get("plant") is None else _named_file(source, entry["plant"]),
                 provenance=MappingProxyType({"definition": str(source), "archive": str(data.get("name", "")),
                                              "archive_seed": data["seed"], "mission_index": len(missions)})))
     names = [log_path("", m.vehicle.name, m.start_s, m.end_s, m.deployment) for m in missions]

@@ -28,6 +28,7 @@ import numpy as np
 from pipeline.archive.discover import FAULT_CATALOGUE_NAME, SYSLOG_NAME
 from pipeline.archive.netcdf_log import write_lrauv_nc4
 from pipeline.atomic import atomic_path
+from pipeline.errors import ConfigError
 from pipeline.synth.faults import (
     EffectsRequest,
     Fault,
@@ -69,6 +70,9 @@ class MissionSpec:
         Deployment folder ``YYYYMMDD_YYYYMMDD``; by default the mission's own start and end dates.
     provenance : Mapping
         Copied into the truth file (e.g. the archive and its seed).
+    plant : Path or None
+        A second-plant file (``configs/plants/``): the mission is flown by `pipeline.synth.second_plant`
+        instead of the vehicle model, with no faults.
     """
 
     vehicle: VehicleConfig
@@ -80,6 +84,7 @@ class MissionSpec:
     name: str = "yoyo"
     deployment: str | None = None
     provenance: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+    plant: Path | None = None
 
     @property
     def end_s(self) -> float:
@@ -252,6 +257,8 @@ def synthesise_mission(spec: MissionSpec, out_dir: str | Path, rng: np.random.Ge
     SimulationError
         If the flight leaves the model's domain.
     """
+    if spec.plant is not None:
+        return _synthesise_on_second_plant(spec, out_dir, rng)
     root = Path(out_dir)
     seed = int(rng.integers(0, 2**63))
     local = np.random.default_rng(seed)
@@ -279,3 +286,18 @@ def synthesise_mission(spec: MissionSpec, out_dir: str | Path, rng: np.random.Ge
     write_fault_catalogue(root, catalogue_rows(mission_id, spec.start_s, labelled), replace_missions=[mission_id])
     return SynthesisedMission(mission_id, spec.vehicle.name, path, syslog, truth, spec.start_s, spec.end_s, seed,
                               extensions, labelled)
+
+
+def _synthesise_on_second_plant(spec: MissionSpec, out_dir: str | Path,
+                                rng: np.random.Generator) -> SynthesisedMission:
+    """A mission of ``spec.plant`` (see `pipeline.synth.second_plant_mission`)."""
+    from pipeline.synth.second_plant import load_plant_config
+    from pipeline.synth.second_plant_mission import synthesise_plant_mission
+
+    plant = load_plant_config(spec.plant)
+    if spec.faults or plant.vehicle != spec.vehicle.name:
+        raise ConfigError(plant.file, f"a second-plant mission flies no faults and logs as {plant.vehicle!r}; "
+                                      f"the definition asks for {len(spec.faults)} fault(s) on {spec.vehicle.name!r}")
+    return synthesise_plant_mission(plant, out_dir, rng, start_s=spec.start_s, duration_s=spec.duration_s,
+                                    settings=spec.settings, hidden_effects=spec.hidden_effects, name=spec.name,
+                                    deployment=spec.deployment, provenance=spec.provenance)
