@@ -95,6 +95,8 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
     from pipeline.archive import find_fault_catalogue, identify_log, load_fault_catalogue, log_entry
     from pipeline.calibration_settings import load_calibration_settings
     from pipeline.diagnose.report import write_json, write_report
+    from pipeline.diagnose.static_trim import TEST_KINDS, load_static_trim_settings, static_trim
+    from pipeline.errors import CalibrationError
     from pipeline.runner import calibrate, mission_vehicle, tabulate
 
     settings = load_calibration_settings(args.settings)
@@ -106,8 +108,19 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
             faults = given if given is not None else (load_fault_catalogue(catalogue) if catalogue else [])
             log = identify_log(log_entry(path))
             vehicle = mission_vehicle(log.vehicle, args.vehicle)
-            diagnosis, calibration = calibrate(tabulate(log, vehicle, faults=faults), vehicle, settings,
-                                               code_version=package_version())
+            tables = tabulate(log, vehicle, faults=faults)
+            diagnosis, calibration = calibrate(tables, vehicle, settings, code_version=package_version())
+        except CalibrationError as refusal:  # no window of normal flight: what kind of test, what it identifies
+            try:
+                trim = static_trim(tables, vehicle, load_static_trim_settings(), refusal=str(refusal))
+            except LrauvFddError as exc:
+                print(f"lrauv-fdd: error: {exc}", file=sys.stderr)
+                failed += 1
+                continue
+            results.append(trim.as_json())
+            print(f"{trim.mission}: {TEST_KINDS[trim.test_kind]}; " + (trim.why_not or "static trim: " + ", ".join(
+                f"{e.name} {e.value:.4g} {e.unit} [{e.ci95[0]:.4g}, {e.ci95[1]:.4g}]" for e in trim.estimates)))
+            continue
         except LrauvFddError as exc:
             print(f"lrauv-fdd: error: {exc}", file=sys.stderr)
             failed += 1
