@@ -7,7 +7,7 @@
 #                    effect -> value (ModelExtensions units: deg, s, kg, m, -) or -> `draw` (present, value drawn)
 #   faults           a list of {kind, start_h, duration_s, value}; what is left out is drawn (synth.yaml `faults`)
 #   plant            a second-plant file (e.g. plants/gazebo_tethys.yaml): flown by pipeline/synth/second_plant.py
-#                    instead of the vehicle model, one hidden effect at most, no faults
+#                    instead of the vehicle model, one hidden effect at most, faults but no bottoming (no seafloor)
 name: demo
 seed: 20130912
 settings: synth.yaml

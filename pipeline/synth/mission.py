@@ -72,7 +72,7 @@ class MissionSpec:
         Copied into the truth file (e.g. the archive and its seed).
     plant : Path or None
         A second-plant file (``configs/plants/``): the mission is flown by `pipeline.synth.second_plant`
-        instead of the vehicle model, with no faults.
+        instead of the vehicle model; its faults act in that plant's terms (no bottoming).
     """
 
     vehicle: VehicleConfig
@@ -295,9 +295,10 @@ def _synthesise_on_second_plant(spec: MissionSpec, out_dir: str | Path,
     from pipeline.synth.second_plant_mission import synthesise_plant_mission
 
     plant = load_plant_config(spec.plant)
-    if spec.faults or plant.vehicle != spec.vehicle.name:
-        raise ConfigError(plant.file, f"a second-plant mission flies no faults and logs as {plant.vehicle!r}; "
-                                      f"the definition asks for {len(spec.faults)} fault(s) on {spec.vehicle.name!r}")
+    if plant.vehicle != spec.vehicle.name:
+        raise ConfigError(plant.file, f"a second-plant mission logs as {plant.vehicle!r}; the definition flies it "
+                                      f"as {spec.vehicle.name!r}")
     return synthesise_plant_mission(plant, out_dir, rng, start_s=spec.start_s, duration_s=spec.duration_s,
-                                    settings=spec.settings, hidden_effects=spec.hidden_effects, name=spec.name,
+                                    settings=spec.settings, hidden_effects=spec.hidden_effects, faults=spec.faults,
+                                    name=spec.name,
                                     deployment=spec.deployment, provenance=spec.provenance)

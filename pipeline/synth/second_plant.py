@@ -52,7 +52,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 
@@ -64,9 +64,11 @@ from pipeline.synth.flight import (
     FlightPlan,
     FlightRecord,
     FlightSettings,
+    _faults_in_step,
     _quantise,
     _wrap_pi,
 )
+from pipeline.synth.faults import Fault
 from pipeline.vehicle.extensions import CATALOGUE, ModelExtensions
 from pipeline.yaml_file import read_yaml_mapping
 
@@ -467,9 +469,12 @@ def lift_drag_force(pc: PlantCoefficients, lift_slope_scale: float, density: flo
 
 @kernel
 def fin_forces(pc: PlantCoefficients, lift_slope_scale: float, density: float, elevator: float, rudder: float,
-               u: float, v: float, w: float, p: float, q: float,
-               r: float) -> tuple[float, float, float, float, float, float]:
+               u: float, v: float, w: float, p: float, q: float, r: float,
+               elevator_lift_factor: float) -> tuple[float, float, float, float, float, float]:
     """Both fin pairs at (x_fin, 0, 0) on the relative velocity ν_r [N, N·m].
+
+    ``elevator_lift_factor`` [-] multiplies the horizontal pair's lift slope only (a damaged elevator:
+    the ``elevator_loss`` fault); ``lift_slope_scale`` both pairs' (the hidden effect).
 
     Local flow at the fins v_r + ω × r_fin = (u, v + r x_fin, w − q x_fin). The horizontal pair's plane
     is x–z (spanwise y), the vertical pair's x–y with ``across`` = −v so that a positive rudder pushes
@@ -477,7 +482,7 @@ def fin_forces(pc: PlantCoefficients, lift_slope_scale: float, density: float, e
     """
     x_f = pc.fin_x
     v_f, w_f = v + r * x_f, w - q * x_f
-    ex, ez = lift_drag_force(pc, lift_slope_scale, density, elevator, u, w_f, v_f)
+    ex, ez = lift_drag_force(pc, lift_slope_scale * elevator_lift_factor, density, elevator, u, w_f, v_f)
     rx, r_across = lift_drag_force(pc, lift_slope_scale, density, rudder, u, -v_f, w_f)
     ry = -r_across
     return ex + rx, ry, ez, 0.0, -x_f * ez, x_f * ry
@@ -504,11 +509,14 @@ def body_to_earth(phi: float, theta: float, psi: float) -> np.ndarray:
 def plant_derivative(pc: PlantCoefficients, water: WaterColumn, x: np.ndarray, time_s: float, elevator: float,
                      rudder: float, propeller_rate: float, x_g: float, inertia: tuple[float, float, float],
                      inverse_mass: np.ndarray, buoyancy_offset: float, pitch_damping_scale: float,
-                     lift_slope_scale: float, out: np.ndarray) -> None:
+                     lift_slope_scale: float, elevator_lift_factor: float, pitch_moment: float,
+                     out: np.ndarray) -> None:
     """ẋ of the second plant into ``out`` (the module's equation of motion and the zyx kinematics).
 
     ``inverse_mass`` is the inverse of `mass_matrix` at ``x_g`` and ``inertia``; ``elevator`` and
-    ``rudder`` are the fins' angles in the water [rad]; ``buoyancy_offset`` [kg] adds g·Δm at the origin.
+    ``rudder`` are the fins' angles in the water [rad]; ``buoyancy_offset`` [kg] adds g·Δm at the origin;
+    ``elevator_lift_factor`` [-] scales the horizontal fins' lift (`fin_forces`) and ``pitch_moment``
+    [N·m, positive nose up] is an external moment (the ``elevator_loss`` and ``collision`` faults).
     """
     u, v, w, p, q, r = x[0], x[1], x[2], x[3], x[4], x[5]
     depth = x[8]
@@ -526,10 +534,11 @@ def plant_derivative(pc: PlantCoefficients, water: WaterColumn, x: np.ndarray, t
                           (rot[2, 0], rot[2, 1], rot[2, 2]))
     rb = rigid_body_coriolis(mass, x_g, pc.z_g, inertia, u, v, w, p, q, r)
     dp = hull_damping(pc, pitch_damping_scale, ur, vr, wr, p, q, r)
-    fn = fin_forces(pc, lift_slope_scale, density, elevator, rudder, ur, vr, wr, p, q, r)
+    fn = fin_forces(pc, lift_slope_scale, density, elevator, rudder, ur, vr, wr, p, q, r, elevator_lift_factor)
     thrust = thruster_force(pc, density, propeller_rate)
     tau = (hs[0] + rb[0] + dp[0] + fn[0] + thrust, hs[1] + rb[1] + dp[1] + fn[1], hs[2] + rb[2] + dp[2] + fn[2],
-           hs[3] + rb[3] + dp[3] + fn[3], hs[4] + rb[4] + dp[4] + fn[4], hs[5] + rb[5] + dp[5] + fn[5])
+           hs[3] + rb[3] + dp[3] + fn[3], hs[4] + rb[4] + dp[4] + fn[4] + pitch_moment,
+           hs[5] + rb[5] + dp[5] + fn[5])
     for i in range(6):
         acc = 0.0
         for j in range(6):
@@ -589,12 +598,17 @@ def delayed_servo(delay_line: np.ndarray, k: int, lag_steps: float) -> float:
 
 @kernel
 def _fly_kernel(pc, gains, noise, water, effect, depth_min, depth_max, speed_step, speed_values, heading_step,
-                heading_values, x0, battery0, n_steps, dt, fast_every, slow_every, pitch_guard, seed, fast_out,
-                slow_out):
+                heading_values, fault_kind, fault_start, fault_end, fault_value, x0, battery0, n_steps, dt,
+                fast_every, slow_every, pitch_guard, seed, fast_out, slow_out, acting_first, acting_last):
     """The closed-loop flight of the second plant; fills the FlightRecord streams.
 
     ``effect`` = [elevator offset rad, backlash rad, lag s, buoyancy offset kg, cg_x offset m, pitch damping
-    scale, lift slope scale]. Returns (status, step reached).
+    scale, lift slope scale]. Faults (kind codes of `pipeline.synth.faults.FAULT_KINDS`, start and end in
+    steps, values) are scheduled by the synthesiser's `_faults_in_step` and act in this plant's terms: a
+    lost elevator scales the horizontal fins' lift, a jammed linkage is driven at the servo's rate limit to
+    the jam angle and stays there (its encoder reports it), a collision is an external pitch moment, a stuck
+    battery drive does not move; no seafloor (`fly_second_plant` refuses bottoming). Fills, per fault, the
+    first and last step it acted. Returns (status, step reached).
     """
     np.random.seed(seed)
     g = gains
@@ -617,6 +631,8 @@ def _fly_kernel(pc, gains, noise, water, effect, depth_min, depth_max, speed_ste
     x_g = 0.0
     inertia = (0.0, 0.0, 0.0)
     inverse_mass = np.empty((6, 6))
+    armed = np.zeros(fault_kind.shape[0], dtype=np.bool_)
+    jam_angle = np.zeros(fault_kind.shape[0])
     for k in range(n_steps):
         t = k * dt
         # --- sensors (the pitch sensor is biased)
@@ -631,6 +647,10 @@ def _fly_kernel(pc, gains, noise, water, effect, depth_min, depth_max, speed_ste
                               noise.angle_quantum)
         q_m = x[4] + noise.rate * np.random.standard_normal()
         r_m = x[5] + noise.rate * np.random.standard_normal()
+
+        jammed, jam_target, battery_stuck, lift_factor, moment, _ = _faults_in_step(
+            k, x, servo_e, 1.0, 0.0, fault_kind, fault_start, fault_end, fault_value, armed, jam_angle,
+            acting_first, acting_last)
 
         # --- schedules
         while next_speed < speed_step.shape[0] and speed_step[next_speed] <= k:
@@ -669,15 +689,19 @@ def _fly_kernel(pc, gains, noise, water, effect, depth_min, depth_max, speed_ste
 
         # --- the plant's actuators: servo → (delay, play, offset: the hidden elevator effects) → fin
         limit = pc.elevator_limit
-        servo_e = min(max(fin_servo_step(servo_e, elevator_cmd, pc.elevator_time_constant, pc.elevator_rate, dt),
-                          -limit), limit)
+        if jammed:
+            servo_e += min(max(jam_target - servo_e, -pc.elevator_rate * dt), pc.elevator_rate * dt)
+        else:
+            servo_e = min(max(fin_servo_step(servo_e, elevator_cmd, pc.elevator_time_constant, pc.elevator_rate,
+                                             dt), -limit), limit)
         servo_r = min(max(fin_servo_step(servo_r, rudder_cmd, pc.elevator_time_constant, pc.elevator_rate, dt),
                           -limit), limit)
         delay_line[k % delay_line.shape[0]] = servo_e
         driving = delayed_servo(delay_line, k, lag_steps)
         fin_linkage = driving if k == 0 else linkage_step(fin_linkage, driving, backlash)
         fin_e = fin_linkage + offset
-        battery = battery_drive_step(battery, battery_cmd, pc, dt)
+        if not battery_stuck:
+            battery = battery_drive_step(battery, battery_cmd, pc, dt)
         if battery != last_battery:
             x_g = center_of_gravity(pc, battery, cg_x_offset)
             inertia = inertia_about_origin(pc, battery)
@@ -704,7 +728,7 @@ def _fly_kernel(pc, gains, noise, water, effect, depth_min, depth_max, speed_ste
             for j in range(12):
                 stage[j] = x[j] + weight_s * slopes[s - 1, j] if s > 0 else x[j]
             plant_derivative(pc, water, stage, t + weight_s, fin_e, servo_r, propeller, x_g, inertia, inverse_mass,
-                             buoyancy_offset, damping_scale, lift_scale, slopes[s])
+                             buoyancy_offset, damping_scale, lift_scale, lift_factor, moment, slopes[s])
         finite = True
         for j in range(12):
             x[j] += dt / 6.0 * (slopes[0, j] + 2.0 * slopes[1, j] + 2.0 * slopes[2, j] + slopes[3, j])
@@ -737,8 +761,8 @@ def _steps(times_s: np.ndarray, dt: float) -> np.ndarray:
 
 
 def fly_second_plant(plant: PlantConfig, plan: FlightPlan, water: WaterColumn, effect: ModelExtensions,
-                     settings: FlightSettings, seed: int) -> FlightRecord:
-    """Fly ``plan`` closed-loop on the second plant in ``water`` with one hidden ``effect``.
+                     settings: FlightSettings, seed: int, faults: Sequence[Fault] = ()) -> FlightRecord:
+    """Fly ``plan`` closed-loop on the second plant in ``water`` with one hidden ``effect`` and ``faults``.
 
     Parameters
     ----------
@@ -753,18 +777,26 @@ def fly_second_plant(plant: PlantConfig, plan: FlightPlan, water: WaterColumn, e
         (``configs/synth.yaml``); the contact model is not used (this plant has no seafloor).
     seed : int
         Seed of the sensor noise, in [0, 2³²).
+    faults : sequence of Fault
+        Faults with their times [s after the start] and values (`pipeline.synth.faults`; see `_fly_kernel`
+        for how each acts here). This plant has no seafloor: bottoming is refused.
 
     Returns
     -------
     FlightRecord
         ``elevator`` is the servo's report on its encoder grid, ``elevator_actual`` the fin in the water,
-        ``speed`` the measured speed through the water, ``pitch`` the measured (biased) pitch.
+        ``speed`` the measured speed through the water, ``pitch`` the measured (biased) pitch;
+        ``acting_s`` per fault from when to when it acted [s] (None if never).
 
     Raises
     ------
     SimulationError
         If the state becomes non-finite or the pitch passes the guard, or with more than one effect.
+    ConfigError
+        If a fault is bottoming.
     """
+    if any(f.kind == "bottoming" for f in faults):
+        raise ConfigError(plant.file, "the second plant has no seafloor: it cannot fly a bottoming fault")
     dt = settings.step_s
     n_steps = int(round(plan.duration_s / dt))
     fast_every, slow_every = settings.fast_every, settings.slow_every
@@ -774,13 +806,18 @@ def fly_second_plant(plant: PlantConfig, plan: FlightPlan, water: WaterColumn, e
     x0[STATE_ORDER.index("u")] = plan.speed_values[0]
     x0[STATE_ORDER.index("z")] = plan.depth_min
     x0[STATE_ORDER.index("psi")] = plan.heading_values[0]
+    first = np.full(len(faults), -1, dtype=np.int64)
+    last = np.full(len(faults), -1, dtype=np.int64)
     status, reached = _fly_kernel(
         plant.coefficients, settings.gains, settings.noise, water, effect_terms(effect), float(plan.depth_min),
         float(plan.depth_max), _steps(plan.speed_change_s, dt), np.asarray(plan.speed_values, dtype=np.float64),
-        _steps(plan.heading_change_s, dt), np.asarray(plan.heading_values, dtype=np.float64), x0,
+        _steps(plan.heading_change_s, dt), np.asarray(plan.heading_values, dtype=np.float64),
+        np.array([f.code for f in faults], dtype=np.int64), _steps([f.start_s for f in faults], dt),
+        _steps([f.end_s for f in faults], dt), np.array([f.value for f in faults], dtype=np.float64), x0,
         float(settings.initial_mass_position), n_steps, float(dt), fast_every, slow_every,
-        float(settings.pitch_guard), int(seed), fast, slow)
+        float(settings.pitch_guard), int(seed), fast, slow, first, last)
     if status != STATUS_OK:
         problem = "the state became non-finite" if status == STATUS_NOT_FINITE else "pitch passed the guard"
         raise SimulationError(str(plant.file), f"{problem} at t = {reached * dt:.1f} s")
-    return FlightRecord(fast_every * dt, slow_every * dt, fast, slow, ())
+    acting = tuple((float(a * dt), float((b + 1) * dt)) if a >= 0 else None for a, b in zip(first, last))
+    return FlightRecord(fast_every * dt, slow_every * dt, fast, slow, acting)

@@ -2,28 +2,30 @@
 
 The flight is `pipeline.synth.second_plant.fly_second_plant`; everything after it is the synthesiser's
 sensor and file layer, shared with the first plant because it is not the fitted model: `log_flight`
-(rates, jitter, gaps, bad stamps), `write_lrauv_nc4`, the syslog, the fault catalogue (this plant flies
-no faults, so the mission's rows are none) and a truth file beside the archive, which the pipeline never
-reads. The layout is that of `pipeline.synth.mission`.
+(rates, jitter, gaps, bad stamps), `write_lrauv_nc4`, the syslog, the fault catalogue and a truth file beside the archive, which the
+pipeline never reads. The layout is that of `pipeline.synth.mission`. Faults are scheduled and labelled by
+the synthesiser's rules (`pipeline.synth.faults.schedule_faults`, `label_faults`) and act in this plant's
+own terms (`pipeline.synth.second_plant._fly_kernel`).
 
 The truth file ``truth/<mission>.json`` holds the plant file, the hidden effect, the drawn disturbances
-(current, internal waves, pitch bias), the plan and the log's defects.
+(current, internal waves, pitch bias), the faults with their labelled intervals, the plan and the log's
+defects.
 """
 from __future__ import annotations
 
 import json
 import math
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
 from pipeline.archive.netcdf_log import write_lrauv_nc4
 from pipeline.atomic import atomic_path
 from pipeline.archive.discover import SYSLOG_NAME
-from pipeline.synth.mission import TRUTH_FOLDER, SynthesisedMission, log_path, write_fault_catalogue
+from pipeline.synth.mission import TRUTH_FOLDER, SynthesisedMission, catalogue_rows, log_path, write_fault_catalogue
 from pipeline.synth.settings import SynthSettings, load_synth_settings
-from pipeline.synth.faults import EffectsRequest, draw_hidden_effects
+from pipeline.synth.faults import EffectsRequest, FaultRequest, draw_hidden_effects, label_faults, schedule_faults
 from pipeline.synth.flight import draw_flight_plan
 from pipeline.synth.second_plant import PlantConfig, WaterColumn, draw_water_column, fly_second_plant, load_plant_config
 from pipeline.synth.sensor_log import draw_gaps, iso_utc, log_flight, syslog_lines, write_syslog
@@ -43,7 +45,8 @@ def _water_truth(water: WaterColumn) -> dict[str, Any]:
 
 def synthesise_plant_mission(plant: PlantConfig, out_dir: str | Path, rng: np.random.Generator, *,
                              start_s: float, duration_s: float, settings: SynthSettings,
-                             hidden_effects: EffectsRequest = EffectsRequest(), name: str = "yoyo",
+                             hidden_effects: EffectsRequest = EffectsRequest(),
+                             faults: Sequence[FaultRequest] = (), name: str = "yoyo",
                              deployment: str | None = None,
                              provenance: Mapping[str, Any] | None = None) -> SynthesisedMission:
     """Fly, log and write one second-plant mission into the archive at ``out_dir``.
@@ -61,6 +64,9 @@ def synthesise_plant_mission(plant: PlantConfig, out_dir: str | Path, rng: np.ra
         Controller, sensors, plan ranges, logging and syslog (``configs/synth.yaml``).
     hidden_effects : EffectsRequest
         At most one catalogue effect (see `pipeline.synth.second_plant.effect_terms`).
+    faults : sequence of FaultRequest
+        Faults to fly (no bottoming: this plant has no seafloor); what a request leaves open is drawn
+        from ``settings.faults``.
     name, deployment, provenance
         Mission (script) name for the syslog, deployment folder (default: the mission's dates), and what
         the truth file records of where the mission came from.
@@ -76,9 +82,11 @@ def synthesise_plant_mission(plant: PlantConfig, out_dir: str | Path, rng: np.ra
     plan = draw_flight_plan(duration_s, settings.plan, local)
     effect = draw_hidden_effects(hidden_effects, settings.effect_priors, local)
     water = draw_water_column(plant.disturbances, local)
+    flown = schedule_faults(faults, duration_s, plan.depth_max, settings.faults, local)  # no draw without faults
     noise_seed = int(local.integers(0, 2**32))
-    record = fly_second_plant(plant, plan, water, effect, settings.flight, noise_seed)
-    gaps = draw_gaps(duration_s, settings.logging, (), local)
+    record = fly_second_plant(plant, plan, water, effect, settings.flight, noise_seed, flown)
+    labelled = label_faults(flown, record, settings.faults)
+    gaps = draw_gaps(duration_s, settings.logging, labelled, local)
     log = log_flight(record, start_s, settings.flight, settings.logging, gaps, local)
     del record
 
@@ -87,7 +95,7 @@ def synthesise_plant_mission(plant: PlantConfig, out_dir: str | Path, rng: np.ra
     mission_id = f"{plant.vehicle}_{path.stem}"
     write_lrauv_nc4(path, log.variables, attrs={"vehicle": plant.vehicle})
     syslog = path.parent / SYSLOG_NAME
-    write_syslog(syslog, syslog_lines(name, start_s, plan, (), settings.syslog))
+    write_syslog(syslog, syslog_lines(name, start_s, plan, labelled, settings.syslog))
     truth = root / TRUTH_FOLDER / f"{mission_id}.json"
     content = {
         "mission": mission_id, "vehicle": plant.vehicle, "plant": plant.name, "plant_file": str(plant.file),
@@ -95,7 +103,10 @@ def synthesise_plant_mission(plant: PlantConfig, out_dir: str | Path, rng: np.ra
         "noise_seed": noise_seed, "provenance": dict(provenance or {}),
         "start": iso_utc(start_s), "end": iso_utc(end_s), "start_s": start_s, "end_s": end_s,
         "hidden_effects": effect.in_units(), "hidden_effect_units": {s.name: s.unit for s in CATALOGUE},
-        "faults": [], "disturbances": _water_truth(water),
+        "faults": [{"kind": f.fault.kind, "value": f.fault.value, "start_s": start_s + f.fault.start_s,
+                    "end_s": start_s + f.fault.end_s, "label_start_s": start_s + f.label_start_s,
+                    "label_end_s": start_s + f.label_end_s, "note": f.note} for f in labelled],
+        "disturbances": _water_truth(water),
         "plan": {"depth_min_m": plan.depth_min, "depth_max_m": plan.depth_max,
                  "speed_commands": [[start_s + t, v] for t, v in
                                     zip(plan.speed_change_s.tolist(), plan.speed_values.tolist())],
@@ -107,8 +118,8 @@ def synthesise_plant_mission(plant: PlantConfig, out_dir: str | Path, rng: np.ra
     }
     with atomic_path(truth) as temporary:
         temporary.write_text(json.dumps(content, indent=1) + "\n", encoding="utf-8")
-    write_fault_catalogue(root, [], replace_missions=[mission_id])
-    return SynthesisedMission(mission_id, plant.vehicle, path, syslog, truth, start_s, end_s, seed, effect, ())
+    write_fault_catalogue(root, catalogue_rows(mission_id, start_s, labelled), replace_missions=[mission_id])
+    return SynthesisedMission(mission_id, plant.vehicle, path, syslog, truth, start_s, end_s, seed, effect, labelled)
 
 
 def synthesise_second_plant_mission(out_dir: str | Path, *, duration_s: float, seed: int,

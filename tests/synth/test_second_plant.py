@@ -17,6 +17,7 @@ import pytest
 from pipeline.archive import build_tables, read_log
 from pipeline.cli import main
 from pipeline.errors import ConfigError, SimulationError
+from pipeline.synth.faults import Fault
 from pipeline.synth.settings import load_synth_settings
 from pipeline.synth.flight import draw_flight_plan
 from pipeline.synth.second_plant import (
@@ -70,7 +71,7 @@ def open_loop(pc: PlantCoefficients, x0: np.ndarray, *, elevator: float, propell
         for s, (c, base) in enumerate(((0.0, None), (0.5, 0), (0.5, 1), (1.0, 2))):
             stage = x if base is None else x + c * dt * k[base]
             plant_derivative(pc, water, stage, t + c * dt, elevator, 0.0, propeller_rate, x_g, inertia, inverse,
-                             buoyancy_offset, pitch_damping_scale, lift_slope_scale, k[s])
+                             buoyancy_offset, pitch_damping_scale, lift_slope_scale, 1.0, 0.0, k[s])
         x = x + dt / 6.0 * (k[0] + 2 * k[1] + 2 * k[2] + k[3])
         out[i + 1] = x
     return out
@@ -131,7 +132,7 @@ def test_no_munk_moment_and_no_hull_lift():
         x[2] = w
         out = np.empty(12)
         plant_derivative(pc, still_water(PLANT.disturbances), x, 0.0, 0.0, 0.0, 0.0, x_g, inertia,
-                         np.linalg.inv(matrix), 0.0, 1.0, 1.0, out)
+                         np.linalg.inv(matrix), 0.0, 1.0, 1.0, 1.0, 0.0, out)
         tau = matrix @ out[:6]
         assert abs(tau[4]) < 1e-9 * abs(pc.damping_z), f"pitch moment {tau[4]} N m at u {u}, w {w}"
         assert tau[2] == pytest.approx(pc.damping_z * w * abs(w), rel=1e-9, abs=1e-9)
@@ -159,10 +160,10 @@ def test_lift_drag_stall_law_and_elevator_sign():
     peak = int(np.argmax(lifts))
     assert np.linspace(0.0, 1.2, 25)[peak] == pytest.approx(pc.fin_stall_angle, abs=0.06)
     assert lifts[-1] < 0.5 * lifts[peak] and min(lifts) >= 0.0, "beyond stall the lift falls but keeps its sign"
-    forces = fin_forces(pc, 1.0, density, math.radians(5.0), 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    forces = fin_forces(pc, 1.0, density, math.radians(5.0), 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
     assert forces[4] < 0.0, "positive elevator gives a nose-down moment"
     # the fin sees the pitch rate: a nose-up rotation moves the tail down, which the fins resist
-    damped = fin_forces(pc, 1.0, density, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.1, 0.0)
+    damped = fin_forces(pc, 1.0, density, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.1, 0.0, 1.0)
     assert damped[4] < 0.0
 
 
@@ -229,7 +230,7 @@ def test_physical_effects_act_in_the_plants_terms():
     def pitch_moment(plant, state, elevator, damping, lift):
         out = np.empty(12)
         plant_derivative(plant, still_water(PLANT.disturbances), state, 0.0, elevator, 0.0, 0.0, x_g, inertia,
-                         np.linalg.inv(matrix), 0.0, damping, lift, out)
+                         np.linalg.inv(matrix), 0.0, damping, lift, 1.0, 0.0, out)
         return (matrix @ out[:6])[4]
 
     elevator = math.radians(3.0)
@@ -340,6 +341,35 @@ def test_the_synth_command_flies_a_plant_mission(tmp_path):
     assert "plant" not in second
     for truth in (first, second):
         assert len(build_tables(read_log(tmp_path / "archive" / truth["log"])).state) > 2000
+
+
+# --- faults, in the plant's own terms ------------------------------------------------------------------------
+
+def test_faults_act_in_the_plant_and_are_marked_where_they_act():
+    rng = np.random.default_rng(SEED + 7)
+    plan = _plan(1200.0, SEED + 7)
+    water = draw_water_column(PLANT.disturbances, rng)
+    moment = float(rng.uniform(20.0, 30.0))
+    faults = (Fault("collision", 200.0, 202.5, moment), Fault("elevator_stuck", 400.0, 600.0, math.radians(3.0)),
+              Fault("battery_stuck", 700.0, 900.0), Fault("elevator_loss", 950.0, 1150.0, 0.15))
+    normal = fly_second_plant(PLANT, plan, water, ModelExtensions(), SETTINGS.flight, SEED % 2**32)
+    faulty = fly_second_plant(PLANT, plan, water, ModelExtensions(), SETTINGS.flight, SEED % 2**32, faults)
+    t = faulty.slow_time
+    before = t < 200.0
+    assert np.array_equal(normal.slow_column("theta")[before], faulty.slow_column("theta")[before])
+    hit = (t >= 200.0) & (t < 215.0)
+    assert np.max(np.abs(faulty.slow_column("theta")[hit] - normal.slow_column("theta")[hit])) > math.radians(2.0)
+    assert all(a is not None for a in faulty.acting_s)
+    (c0, c1), (s0, s1), (b0, b1), (l0, l1) = faulty.acting_s
+    assert c0 == pytest.approx(200.0) and c1 == pytest.approx(202.5)
+    jammed = (t >= s0) & (t < s1)
+    assert np.ptp(faulty.slow_column("elevator")[jammed]) <= PLANT.coefficients.elevator_encoder_quantum
+    assert np.max(np.abs(faulty.slow_column("elevator")[jammed])) <= math.radians(3.0) + 1e-9
+    stuck = (t >= b0) & (t < b1)
+    assert np.ptp(faulty.slow_column("mass_position")[stuck]) == 0.0
+    assert (l0, l1) == (pytest.approx(950.0), pytest.approx(1150.0))
+    with pytest.raises(ConfigError, match="seafloor"):
+        fly_second_plant(PLANT, plan, water, ModelExtensions(), SETTINGS.flight, 1, (Fault("bottoming", 10.0, 20.0, 50.0),))
 
 
 # --- independence from the fitted model --------------------------------------------------------------------
