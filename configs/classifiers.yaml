@@ -14,17 +14,42 @@ residuals:
   # measured position is used.
   actuator_inputs: command # command | measured
   saturation_margin_deg: 0.5   # |elevator| within this of the vehicle's elevator_limit counts as saturated [deg]
+  # Divergence: a simulated state beyond what a Tethys can do re-initialises the simulation from the measured
+  # state at that sample (pipeline/classify/residuals.py, bounded_simulation); the samples it serves are
+  # flagged `diverged`. Reasons for the limits:
+  divergence_pitch_deg: 60.0          # the controller holds |pitch| <= 20 deg and the fins stall at 30 deg (App. B);
+                                      # past 60 deg the model is outside its domain (Euler angles singular at 90)
+  divergence_pitch_rate_deg_s: 20.0   # full elevator at 2 m/s turns the vehicle at a few deg/s against M_q|q|
+                                      # (App. A); 20 deg/s only a runaway integration reaches
+  divergence_heave_m_s: 1.0           # |w| of the yo-yos is below 0.3 m/s; 1 m/s across a 1-2 m/s hull is past stall
+  divergence_pitch_residual_deg: 30.0 # a model 30 deg off says only "fault", which `diverged` carries; beyond it the
+                                      # residual's size measures the runaway, not the vehicle (issue 12: 688 deg)
+  # k-step-ahead prediction error (prediction_errors): the measured state `prediction_horizon_s` before each
+  # sample, simulated to it. As long as a collision (2-4 s), short against the hydrostatic restoring (pitch
+  # period about 20 s), through which a trim error of the model acts: on missions of the second plant
+  # (tests/classify/second_plant_archive.yaml), whose trim the model misses by up to 30 deg, the normal-flight
+  # error grew from 3.5 deg (2 s) to 13 deg (10 s), and fault/normal separation peaked at 3-4 s.
+  prediction_horizon_s: 3.0           # [s]
 
 indicators:                # name: a column of the residual frame and a transform (identity, negate, abs)
   negative_pitch_deg: {column: pitch_deg, transform: negate}          # §3.1: negative pitch angle
   abs_pitch_residual_deg: {column: pitch_residual_deg, transform: abs}   # §3.2, Eq. 2.14: |observed - simulated|
   abs_depth_rate_residual_m_s: {column: depth_rate_residual_m_s, transform: abs}
   elevator_saturated: {column: elevator_saturated, transform: identity}
+  diverged: {column: diverged, transform: identity}                   # the simulation was restarted after diverging
+  since_reinit_s: {column: since_reinit_s, transform: identity}       # time since the serving simulation started [s]
+  abs_pitch_prediction_error_deg: {column: pitch_prediction_error_deg, transform: abs}      # 10 s ahead
+  abs_depth_rate_prediction_error_m_s: {column: depth_rate_prediction_error_m_s, transform: abs}
+  abs_elevator_servo_residual_deg: {column: elevator_servo_residual_deg, transform: abs}   # logged - commanded via servo
+  abs_mass_position_servo_residual_mm: {column: mass_position_servo_residual_mm, transform: abs}
 
 indicator_sets:            # one pooled logistic classifier per set (Table 3.3: logit(y) ~ b0 + b1 x)
   empirical: [negative_pitch_deg]
   simulated: [abs_pitch_residual_deg]
-  combined: [abs_pitch_residual_deg, abs_depth_rate_residual_m_s, elevator_saturated]
+  combined: [abs_pitch_residual_deg, abs_depth_rate_residual_m_s, elevator_saturated, diverged, since_reinit_s,
+             abs_pitch_prediction_error_deg, abs_depth_rate_prediction_error_m_s, abs_elevator_servo_residual_deg,
+             abs_mass_position_servo_residual_mm]
+  predicted: [abs_pitch_prediction_error_deg, abs_depth_rate_prediction_error_m_s]   # cannot run away (3 s ahead)
 
 fit:
   cluster_block_s: 600.0   # one mission: clusters (and cross-validation blocks) are the fault episodes and
@@ -36,6 +61,16 @@ evaluation:
   detection_grace_s: 60.0  # an alarm up to this long after an episode ends still detects it, and normal
                            # samples this close after an episode are not counted as false alarms [s]
   alarm_merge_s: 30.0      # alarms closer than this are one alarm event [s]
+  detection_lead_s: 10.0   # an alarm event starting up to this before an episode's labelled onset detects it (the
+                           # labels are on the 0.4 s grid and a collision's first samples lead its log stamp) [s];
+                           # one that started earlier was on already and does not
+  bootstrap_replicates: 1000   # mission-block bootstrap of AUC, TPR and false alarms per 24 h (missions drawn with
+                               # replacement: samples of one mission are autocorrelated, missions are not)
+  bootstrap_seed: 20140305     # seed of the bootstrap's numpy generator
+  isolation_c: 1.0             # inverse L2 strength of the isolation's multinomial logit (standardised signatures;
+                               # a dozen episodes per kind: keep it regularised)
+  isolation_min_window_s: 20.0 # a detected episode's signature spans its alarm event, at least this long [s]: a
+                               # collision's alarm lasts a few samples, too few for a correlation
   sigmoid_bins: 40         # bins of the indicator in the Figure 7 style plot
 
 mlflow:

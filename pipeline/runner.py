@@ -39,7 +39,13 @@ from pipeline.calibration import Calibration
 from pipeline.calibration_settings import CalibrationSettings, default_settings_path, load_calibration_settings
 from pipeline.classify.figures import mission_figures, roc_figure
 from pipeline.classify.indicators import training_set
-from pipeline.classify.pooled import ClassifierEvaluation, ClassifierFit, evaluate_classifier, fit_classifier
+from pipeline.classify.pooled import (
+    ClassifierEvaluation,
+    ClassifierFit,
+    evaluate_classifier,
+    fit_classifier,
+    prospective_evaluation,
+)
 from pipeline.classify.registry import ClassifierRun, load_model, log_classifier, ui_command
 from pipeline.classify.residuals import mission_residuals
 from pipeline.classify.scoring import score_frame
@@ -103,10 +109,10 @@ class PooledClassifier:
 
 def pooled_classifier(training: pd.DataFrame, indicator_set: str, settings: ClassifierSettings, *,
                       tracking_uri: str, experiment: str, params: dict[str, Any],
-                      figures_dir: Path) -> PooledClassifier:
+                      figures_dir: Path, lost_samples: int = 0) -> PooledClassifier:
     """Fit, evaluate leave-one-mission-out, log and register one classifier (champion alias as configured)."""
     fit = fit_classifier(training, indicator_set, settings)
-    evaluation = evaluate_classifier(training, indicator_set, settings)
+    evaluation = evaluate_classifier(training, indicator_set, settings, lost_samples=lost_samples)
     run = log_classifier(fit, evaluation, tracking_uri=tracking_uri, experiment=experiment, params=params,
                          figures_dir=figures_dir, settings=settings)
     return PooledClassifier(fit, evaluation, run)
@@ -200,8 +206,10 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
     Returns
     -------
     dict
-        ``{"classifiers": {set: evaluation JSON + "run"}, "missions": N, "failed": [{"mission", "stage",
-        "error"}], "tracking_uri": ..., "mlflow_ui": ...}``.
+        ``{"classifiers": {set: evaluation JSON + "run"}, "prospective": {set: evaluation JSON + "splits",
+        "skipped"}, "missions": N, "failed": [{"mission", "stage", "error"}], "tracking_uri": ...,
+        "mlflow_ui": ...}``; every evaluation JSON has ``lost_samples``, the usable samples of missions
+        whose residuals had a non-finite indicator (they fail at the ``residuals`` stage).
     """
     settings = settings or load_classifier_settings()
     root, data_dir = Path(archive_root), Path(data_dir)
@@ -214,7 +222,7 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
     code_version = package_version()
     entries = discover_logs(root)
     bar = _Progress(len(entries), progress)
-    frames, versions, failed = [], {}, []
+    frames, versions, failed, vehicles, lost = [], {}, [], {}, 0
     for entry in entries:
         stage = "ingest"
         try:
@@ -231,6 +239,11 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
                                              settings_path=settings_path, code_version=code_version)
             stage = "residuals"
             frame = residuals(tables, mission_vehicle_, calibration, calibration_settings_, settings)
+            try:  # a usable sample with a non-finite indicator fails its mission, named, and is counted lost
+                training_set([frame], settings)
+            except LrauvFddError:
+                lost += int(frame["usable"].sum())
+                raise
             with atomic_path(data_dir / "residuals" / f"{entry.mission_id}.parquet") as tmp:
                 frame.to_parquet(tmp)
             mission_figures(frame, data_dir / "figures")
@@ -241,11 +254,12 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
             continue
         frames.append(frame)
         versions[entry.mission_id] = calibration.version
+        vehicles[entry.mission_id] = entry.vehicle or "unknown"
         usable = frame["usable"].to_numpy(bool)
         bar.step(entry.mission_id, f"calibration {calibration.version}, {int(usable.sum())} usable samples, "
                                    f"{int(frame['fault'].to_numpy()[usable].sum())} catalogued fault samples")
     bar.close()
-    result: dict[str, Any] = {"classifiers": {}, "missions": len(frames), "failed": failed,
+    result: dict[str, Any] = {"classifiers": {}, "prospective": {}, "missions": len(frames), "failed": failed,
                               "tracking_uri": tracking_uri, "mlflow_ui": ui_command(tracking_uri)}
     if not frames:
         return result
@@ -257,7 +271,8 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
                                        experiment=experiment or settings.mlflow.experiment,
                                        params={"calibration_versions": versions, "code_version": code_version,
                                                "missions": sorted(versions)},
-                                       figures_dir=data_dir / "figures")
+                                       figures_dir=data_dir / "figures", lost_samples=lost)
+            prospective, splits = prospective_evaluation(training, indicator_set, settings, vehicles)
         except LrauvFddError as exc:
             result["classifiers"][indicator_set] = {"error": one_line(exc)}
             bar.line(f"classifier {indicator_set}: FAILED: {one_line(exc)}")
@@ -268,8 +283,11 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
         summary["coefficients"] = pooled.fit.coefficients.to_dict(orient="records")
         summary["run"] = run.as_json()
         result["classifiers"][indicator_set] = summary
-        bar.line(f"classifier {indicator_set}: LOMO AUC {evaluation.auc:.4f}, TPR {evaluation.at_fpr_limit.tpr:.3f} "
-                 f"at FPR {evaluation.at_fpr_limit.fpr:.4f}; version {run.version}"
+        result["prospective"][indicator_set] = {**prospective.as_json(), **splits}
+        low, high = summary["auc_ci95"]
+        bar.line(f"classifier {indicator_set}: LOMO AUC {evaluation.auc:.4f} [{low:.3f}, {high:.3f}], in-fold TPR "
+                 f"{evaluation.in_fold['tpr']:.3f} at FPR {evaluation.in_fold['fpr']:.4f}, prospective AUC "
+                 f"{prospective.auc:.4f}; version {run.version}"
                  f"{' @' + settings.mlflow.champion_alias if run.champion else ' (challenger)'}")
     if evaluations:
         roc_figure(evaluations, data_dir / "figures" / "roc.png")

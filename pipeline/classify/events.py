@@ -1,11 +1,13 @@
 """Event-level figures of a classifier at one threshold: episodes detected, delays, false alarms per day.
 
 Sample-level ROC (§2.5) weighs a 900 s fault 300 times more than a 3 s collision; an operator sees
-events. An episode (consecutive catalogued samples of one kind, `pipeline.classify.residuals.fault_episodes`)
-is detected when some sample from its onset to ``grace_s`` after its end scores at or above the threshold;
-the delay is from the onset to that first alarm [s]. Normal samples within ``grace_s`` after an episode
-(the vehicle recovering) are not counted as normal operation; the others' alarms, merged when closer than
-``merge_s``, are false alarms, reported per 24 h of normal operation.
+events. Alarm samples (score at or above the threshold, which may differ from row to row: each held-out
+mission has its training fold's) closer than ``merge_s`` form one alarm event (`alarm_events`). An episode
+(consecutive catalogued samples of one kind, `pipeline.classify.residuals.fault_episodes`) is detected when
+an alarm event *starts* from ``lead_s`` before its onset to ``grace_s`` after its end: an alarm that was
+already on before the episode began does not detect it. The delay is from the onset to that alarm's start
+[s]. Normal samples within ``grace_s`` after an episode (the vehicle recovering) are not counted as normal
+operation; the alarm events among the others are false alarms, reported per 24 h of normal operation.
 """
 from __future__ import annotations
 
@@ -60,15 +62,17 @@ class EventSummary:
                 "per_kind": {k: self._summary([e for e in self.episodes if e.kind == k]) for k in kinds}}
 
 
-def _event_count(times: np.ndarray, merge_s: float) -> int:
-    """Number of alarm events among alarm sample times [s] (sorted): a new event after a gap > ``merge_s``."""
+def alarm_events(times: np.ndarray, merge_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Start and end [s] of the alarm events among sorted alarm sample ``times`` [s]: a new event after a gap
+    longer than ``merge_s`` [s]."""
     if times.size == 0:
-        return 0
-    return int(1 + np.count_nonzero(np.diff(times) > merge_s))
+        return np.zeros(0), np.zeros(0)
+    new = np.flatnonzero(np.diff(times) > merge_s) + 1
+    return times[np.r_[0, new]], times[np.r_[new - 1, times.size - 1]]
 
 
-def event_summary(training: pd.DataFrame, scores: np.ndarray, threshold: float, *, grace_s: float,
-                  merge_s: float) -> EventSummary:
+def event_summary(training: pd.DataFrame, scores: np.ndarray, threshold: float | np.ndarray, *, grace_s: float,
+                  merge_s: float, lead_s: float) -> EventSummary:
     """Event-level figures of ``scores`` (one per row of ``training``) at ``threshold``.
 
     Parameters
@@ -77,10 +81,15 @@ def event_summary(training: pd.DataFrame, scores: np.ndarray, threshold: float, 
         Rows with ``mission``, ``time`` [s], ``fault``, ``fault_kind``, ``episode`` (`training_set`).
     scores : ndarray
         Fault probability of every row.
-    threshold : float
-        Alarm when score >= threshold.
-    grace_s, merge_s : float
+    threshold : float or ndarray
+        Alarm when score >= threshold (one for all rows, or one per row).
+    grace_s, merge_s, lead_s : float
         See the module docstring [s].
+
+    Returns
+    -------
+    EventSummary
+        ``threshold`` is the one given, or the median of the per-row ones.
     """
     alarm_all = np.asarray(scores, dtype=float) >= threshold
     outcomes: list[EpisodeOutcome] = []
@@ -96,16 +105,16 @@ def event_summary(training: pd.DataFrame, scores: np.ndarray, threshold: float, 
         kind = rows["fault_kind"].to_numpy()[order]
         dt = float(np.median(np.diff(time))) if time.size > 1 else 0.0
         recovering = np.zeros(time.size, dtype=bool)
+        starts, _ = alarm_events(time[alarm], merge_s)
         for number in np.unique(episode[episode >= 0]):
             members = episode == number
             onset, end = float(time[members].min()), float(time[members].max())
-            window = (time >= onset) & (time <= end + grace_s)
-            hits = time[window & alarm]
+            hits = starts[(starts >= onset - lead_s) & (starts <= end + grace_s)]
             detected = hits.size > 0
             outcomes.append(EpisodeOutcome(str(mission), int(number), str(kind[members][0]), onset, end, detected,
                                            float(hits.min() - onset) if detected else float("nan")))
             recovering |= (time > end) & (time <= end + grace_s)
         normal = ~fault & ~recovering
-        false_alarms += _event_count(time[normal & alarm], merge_s)
+        false_alarms += alarm_events(time[normal & alarm], merge_s)[0].size
         normal_s += float(normal.sum()) * dt
-    return EventSummary(float(threshold), tuple(outcomes), false_alarms, normal_s / 3600.0)
+    return EventSummary(float(np.median(threshold)), tuple(outcomes), false_alarms, normal_s / 3600.0)

@@ -9,6 +9,9 @@ import pandas as pd
 from pipeline.classify.settings import ClassifierSettings, ClassifyError, IndicatorSpec
 
 LABEL_COLUMNS = ("mission", "time", "fault", "fault_kind", "episode")
+SIGNATURE_COLUMNS = ("pitch_prediction_error_deg", "depth_rate_prediction_error_m_s", "elevator_deg",
+                     "elevator_servo_residual_deg", "mass_position_servo_residual_mm")
+"""Residual-frame columns that fault isolation reads (`pipeline.classify.isolation`), carried when present."""
 
 _TRANSFORMS = {
     "identity": lambda values: values,
@@ -34,18 +37,19 @@ def training_set(frames: Sequence[pd.DataFrame], settings: ClassifierSettings) -
     """Pool the usable samples of one or many missions' residual frames.
 
     Every configured indicator is a column (not only one set's), so that a model of any set, e.g. a
-    registered champion, can be scored on the same samples. Rows with a non-finite indicator (a
-    simulation that left the model's domain) are dropped.
+    registered champion, can be scored on the same samples. No usable sample is dropped: a non-finite
+    indicator there is an error (the residual simulation is bounded, `pipeline.classify.residuals`).
 
     Returns
     -------
     pandas.DataFrame
-        Columns: the indicators of ``settings.indicators``, then `LABEL_COLUMNS`; the index is reset.
+        Columns: the indicators of ``settings.indicators``, then `LABEL_COLUMNS`, then the
+        `SIGNATURE_COLUMNS` the frames have; the index is reset.
 
     Raises
     ------
     ClassifyError
-        If there are no frames or no usable sample.
+        If there are no frames or no usable sample, or a usable sample has a non-finite indicator.
     """
     if not frames:
         raise ClassifyError("training set", "no residual frames")
@@ -53,9 +57,15 @@ def training_set(frames: Sequence[pd.DataFrame], settings: ClassifierSettings) -
     for frame in frames:
         usable = frame[frame["usable"].to_numpy(bool)]
         part = indicator_frame(usable, settings)
-        for column in LABEL_COLUMNS:
+        for column in LABEL_COLUMNS + tuple(c for c in SIGNATURE_COLUMNS if c in usable):
             part[column] = usable[column].to_numpy()
-        parts.append(part[np.isfinite(part[list(settings.indicators)].to_numpy()).all(axis=1)])
+        finite = np.isfinite(part[list(settings.indicators)].to_numpy())
+        if not finite.all():
+            rows, columns = np.nonzero(~finite)
+            raise ClassifyError(f"mission {usable['mission'].iloc[rows[0]]}",
+                                f"{(~finite.all(axis=1)).sum()} usable samples have a non-finite indicator, the "
+                                f"first {list(settings.indicators)[columns[0]]} at t = {usable['time'].iloc[rows[0]]:.1f} s")
+        parts.append(part)
     pooled = pd.concat(parts, ignore_index=True)
     if pooled.empty:
         raise ClassifyError("training set", "no usable sample in any mission")

@@ -12,6 +12,17 @@ counted as such). The pooled out-of-fold scores give the ROC (scikit-learn's ``r
 AUC, the operating points (the highest TPR at FPR ≤ ``fpr_limit``, and Youden's J = TPR − FPR at its
 maximum), the AUC of each fault kind (its fault samples against all normal samples), and event-level
 figures at the first operating point (`pipeline.classify.events`).
+
+Those operating points are chosen on the very out-of-fold scores they are reported on, so "FPR ≤ 0.001"
+holds there by construction. The figures that cannot flatter themselves are ``in_fold``: every fold
+chooses its threshold on its own training missions (the fold model's scores of them, highest TPR at FPR ≤
+``fpr_limit``) and applies it to the mission it holds out; TPR, FPR, false alarms per 24 h, episodes
+detected and fault isolation (`pipeline.classify.isolation`) are those of the held-out alarms. Intervals
+(`mission_bootstrap`) draw whole missions with replacement (samples 0.4 s apart are not independent,
+missions are) and recompute AUC, in-fold TPR and false alarms per 24 h from the out-of-fold scores; the
+folds are not refitted, so the intervals hold the scoring's sampling error, not the fit's.
+`prospective_evaluation` fits, per vehicle, on the missions that started before the median start of its
+missions and scores its later ones, as the nightly schedule will use the classifier.
 """
 from __future__ import annotations
 
@@ -25,6 +36,8 @@ import statsmodels.api as sm
 from sklearn.metrics import roc_auc_score, roc_curve
 
 from pipeline.classify.events import EventSummary, event_summary
+from pipeline.classify.indicators import SIGNATURE_COLUMNS
+from pipeline.classify.isolation import detected_signatures, isolation_confusion
 from pipeline.classify.settings import ClassifierSettings, ClassifyError
 
 
@@ -175,6 +188,11 @@ class ClassifierEvaluation:
     per_kind_auc: Mapping[str, float]
     events: EventSummary
     training: pd.DataFrame = field(repr=False, default=None)  # the rows scored (a champion is re-scored on them)
+    thresholds: np.ndarray = field(repr=False, default=None)  # per row: its fold's in-fold threshold
+    in_fold: Mapping[str, Any] = field(default_factory=dict)
+    intervals: Mapping[str, Any] = field(default_factory=dict)
+    isolation: Mapping[str, Any] | None = None
+    lost_samples: int = 0
 
     @property
     def in_sample(self) -> bool:
@@ -187,7 +205,9 @@ class ClassifierEvaluation:
                 "per_kind_auc": dict(self.per_kind_auc), "youden": self.youden.as_json(),
                 "events": self.events.as_json(), "missions": len(self.missions), "scheme": self.scheme,
                 "folds": self.folds, "in_sample": self.in_sample, "in_sample_folds": self.in_sample_folds,
-                "samples": int(self.labels.size), "fault_samples": int(self.labels.sum())}
+                "samples": int(self.labels.size), "fault_samples": int(self.labels.sum()),
+                "in_fold": dict(self.in_fold), **self.intervals, "isolation": self.isolation,
+                "lost_samples": self.lost_samples}
 
 
 def per_kind_auc(labels: np.ndarray, kinds: np.ndarray, scores: np.ndarray) -> dict[str, float]:
@@ -200,13 +220,29 @@ def per_kind_auc(labels: np.ndarray, kinds: np.ndarray, scores: np.ndarray) -> d
     return out
 
 
+def in_sample_threshold(model: Any, rows: pd.DataFrame, columns: tuple[str, ...], fpr_limit: float) -> float:
+    """The threshold a fold chooses on its own training ``rows``: highest TPR at FPR ≤ ``fpr_limit`` of the
+    fold model's scores of them (`operating_points`)."""
+    y = rows["fault"].to_numpy()
+    scores = np.asarray(model.predict(design_matrix(rows, columns)), float)
+    return operating_points(y, scores, fpr_limit)[0].threshold
+
+
 def out_of_fold_scores(training: pd.DataFrame, indicator_set: str,
-                       settings: ClassifierSettings) -> tuple[np.ndarray, str, int, int]:
-    """Scores of every row by a model fitted without its fold: (scores, scheme, folds, in-sample folds)."""
+                       settings: ClassifierSettings) -> tuple[np.ndarray, str, int, int, np.ndarray]:
+    """Scores of every row by a model fitted without its fold, and the fold's own threshold.
+
+    Returns
+    -------
+    scores, scheme, folds, in_sample_folds, thresholds
+        ``thresholds`` per row: the threshold its fold chose on its training rows (`in_sample_threshold`).
+    """
     columns = settings.indicator_columns(indicator_set)
     groups, cluster = cluster_groups(training, float(settings.fit.cluster_block_s))
     scheme = "leave-one-mission-out" if cluster == "mission" else "leave-one-block-out (one mission)"
+    limit = float(settings.evaluation.fpr_limit)
     scores = np.full(len(training), np.nan)
+    thresholds = np.full(len(training), np.nan)
     y = training["fault"].to_numpy()
     full = None
     in_sample = 0
@@ -216,16 +252,110 @@ def out_of_fold_scores(training: pd.DataFrame, indicator_set: str,
         if np.unique(y[~held]).size < 2:
             if full is None:
                 full, _ = _logit(training, columns, settings, None)
-            model, in_sample = full, in_sample + 1
+            model, train, in_sample = full, training, in_sample + 1
         else:
             model, _ = _logit(train, columns, settings, None)
         scores[held] = np.asarray(model.predict(design_matrix(training[held], columns)), float)
-    return scores, scheme, int(np.unique(groups).size), in_sample
+        thresholds[held] = in_sample_threshold(model, train, columns, limit)
+    return scores, scheme, int(np.unique(groups).size), in_sample, thresholds
 
 
-def evaluate_scores(training: pd.DataFrame, scores: np.ndarray, indicator_set: str, settings: ClassifierSettings, *,
-                    scheme: str, folds: int, in_sample_folds: int) -> ClassifierEvaluation:
-    """ROC, AUC, operating points, per-kind AUC and event figures of given scores of ``training``'s rows."""
+def _auc_pairs(labels: np.ndarray, scores: np.ndarray, groups: np.ndarray, count: int) -> np.ndarray:
+    """C[a, b] = Σ over faults of mission a and normals of mission b of [s_fault > s_normal] + ½[=]."""
+    positives = [np.sort(scores[(groups == a) & (labels == 1)]) for a in range(count)]
+    negatives = [np.sort(scores[(groups == b) & (labels == 0)]) for b in range(count)]
+    pairs = np.zeros((count, count))
+    for a, pos in enumerate(positives):
+        for b, neg in enumerate(negatives):
+            if pos.size and neg.size:
+                below = np.searchsorted(neg, pos, side="left")
+                tied = np.searchsorted(neg, pos, side="right") - below
+                pairs[a, b] = float(below.sum() + 0.5 * tied.sum())
+    return pairs
+
+
+def mission_bootstrap(training: pd.DataFrame, scores: np.ndarray, thresholds: np.ndarray,
+                      settings: ClassifierSettings) -> dict[str, list[float] | int]:
+    """95 % percentile intervals of AUC, in-fold TPR and false alarms per 24 h by drawing missions.
+
+    Each replicate draws as many missions as there are, with replacement (a mission drawn twice counts
+    twice), from the out-of-fold ``scores`` and per-row ``thresholds``; the AUC of a replicate is exact
+    (Mann–Whitney over its faults and normals, from per-mission-pair counts). Replicates without faults or
+    without normal samples are left out and counted.
+
+    Returns
+    -------
+    dict
+        ``auc_ci95``, ``tpr_ci95``, ``false_alarms_per_24h_ci95`` ([low, high]), ``bootstrap_replicates``
+        (used) and ``bootstrap_left_out``.
+    """
+    ev = settings.evaluation
+    labels = training["fault"].to_numpy(np.int64)
+    groups, names = pd.factorize(training["mission"].to_numpy())
+    m = len(names)
+    alarm = scores >= thresholds
+    positives = np.bincount(groups, weights=labels, minlength=m)
+    negatives = np.bincount(groups, weights=1 - labels, minlength=m)
+    hits = np.bincount(groups, weights=(alarm & (labels == 1)).astype(float), minlength=m)
+    false_alarms, hours = np.zeros(m), np.zeros(m)
+    for k, name in enumerate(names):
+        rows = training[groups == k]
+        summary = event_summary(rows, scores[groups == k], thresholds[groups == k], grace_s=ev.detection_grace_s,
+                                merge_s=ev.alarm_merge_s, lead_s=ev.detection_lead_s)
+        false_alarms[k], hours[k] = summary.false_alarms, summary.normal_hours
+    pairs = _auc_pairs(labels, scores, groups, m)
+    rng = np.random.default_rng(int(ev.bootstrap_seed))
+    auc, tpr, rate = [], [], []
+    for _ in range(int(ev.bootstrap_replicates)):
+        w = np.bincount(rng.integers(0, m, m), minlength=m).astype(float)
+        p, n = w @ positives, w @ negatives
+        if p == 0 or n == 0:
+            continue
+        auc.append(w @ pairs @ w / (p * n))
+        tpr.append(w @ hits / p)
+        rate.append(24.0 * (w @ false_alarms) / (w @ hours) if w @ hours > 0 else np.nan)
+
+    def interval(values: list[float]) -> list[float]:
+        values = np.asarray(values, float)
+        values = values[np.isfinite(values)]
+        return [float(v) for v in np.percentile(values, [2.5, 97.5])] if values.size else [float("nan")] * 2
+
+    return {"auc_ci95": interval(auc), "tpr_ci95": interval(tpr), "false_alarms_per_24h_ci95": interval(rate),
+            "bootstrap_replicates": len(auc), "bootstrap_left_out": int(ev.bootstrap_replicates) - len(auc)}
+
+
+def in_fold_summary(training: pd.DataFrame, scores: np.ndarray, thresholds: np.ndarray,
+                    settings: ClassifierSettings) -> tuple[dict[str, Any], dict[str, Any] | None]:
+    """The held-out figures at each fold's own threshold, and the isolation of the episodes they detect.
+
+    Returns
+    -------
+    in_fold : dict
+        ``tpr``, ``fpr`` (samples), ``threshold_median``, ``events`` (`EventSummary.as_json`).
+    isolation : dict or None
+        `pipeline.classify.isolation.isolation_confusion` of the detected episodes; None when the training
+        set lacks the residual columns the signatures read.
+    """
+    ev = settings.evaluation
+    y = training["fault"].to_numpy(np.int64)
+    alarm = scores >= thresholds
+    events = event_summary(training, scores, thresholds, grace_s=ev.detection_grace_s, merge_s=ev.alarm_merge_s,
+                           lead_s=ev.detection_lead_s)
+    summary = {"tpr": float(alarm[y == 1].mean()), "fpr": float(alarm[y == 0].mean()),
+               "threshold_median": float(np.median(thresholds)), "events": events.as_json()}
+    if not all(c in training for c in SIGNATURE_COLUMNS):
+        return summary, None
+    signatures = detected_signatures(training, scores, thresholds, lead_s=ev.detection_lead_s,
+                                     grace_s=ev.detection_grace_s, merge_s=ev.alarm_merge_s,
+                                     min_window_s=ev.isolation_min_window_s)
+    return summary, isolation_confusion(signatures, float(ev.isolation_c))
+
+
+def evaluate_scores(training: pd.DataFrame, scores: np.ndarray, thresholds: np.ndarray, indicator_set: str,
+                    settings: ClassifierSettings, *, scheme: str, folds: int, in_sample_folds: int,
+                    lost_samples: int = 0) -> ClassifierEvaluation:
+    """ROC, AUC, operating points, per-kind AUC, event figures, in-fold figures, bootstrap intervals and
+    isolation of given scores of ``training``'s rows, with each row's in-fold ``thresholds``."""
     y = training["fault"].to_numpy(np.int64)
     if np.unique(y).size < 2:
         raise ClassifyError(f"classifier {indicator_set}", "evaluation needs both fault and normal samples")
@@ -234,15 +364,80 @@ def evaluate_scores(training: pd.DataFrame, scores: np.ndarray, indicator_set: s
     strict, youden, fpr, tpr = operating_points(y, scores, limit)
     ev = settings.evaluation
     events = event_summary(training, scores, strict.threshold, grace_s=ev.detection_grace_s,
-                           merge_s=ev.alarm_merge_s)
+                           merge_s=ev.alarm_merge_s, lead_s=ev.detection_lead_s)
+    in_fold, isolation = in_fold_summary(training, scores, thresholds, settings)
     return ClassifierEvaluation(indicator_set, scheme, folds, in_sample_folds,
                                 tuple(sorted(training["mission"].astype(str).unique())), scores, y, kinds,
                                 float(roc_auc_score(y, scores)), strict, youden, limit, fpr, tpr,
-                                per_kind_auc(y, kinds, scores), events, training)
+                                per_kind_auc(y, kinds, scores), events, training, thresholds, in_fold,
+                                mission_bootstrap(training, scores, thresholds, settings), isolation, lost_samples)
 
 
-def evaluate_classifier(training: pd.DataFrame, indicator_set: str, settings: ClassifierSettings) -> ClassifierEvaluation:
-    """Leave-one-mission-out evaluation of an indicator set's pooled classifier (see the module docstring)."""
-    scores, scheme, folds, in_sample = out_of_fold_scores(training, indicator_set, settings)
-    return evaluate_scores(training, scores, indicator_set, settings, scheme=scheme, folds=folds,
-                           in_sample_folds=in_sample)
+def evaluate_classifier(training: pd.DataFrame, indicator_set: str, settings: ClassifierSettings, *,
+                        lost_samples: int = 0) -> ClassifierEvaluation:
+    """Leave-one-mission-out evaluation of an indicator set's pooled classifier (see the module docstring).
+
+    ``lost_samples`` is the number of usable samples of the missions that did not reach ``training``
+    (reported; `pipeline.classify.indicators.training_set` itself loses none).
+    """
+    scores, scheme, folds, in_sample, thresholds = out_of_fold_scores(training, indicator_set, settings)
+    return evaluate_scores(training, scores, thresholds, indicator_set, settings, scheme=scheme, folds=folds,
+                           in_sample_folds=in_sample, lost_samples=lost_samples)
+
+
+def prospective_split(training: pd.DataFrame, vehicles: Mapping[str, str]) -> dict[str, dict[str, Any]]:
+    """Per vehicle: the median start of its missions, its missions from then on (scored) and every mission
+    of any vehicle that started before (fitted).
+
+    Parameters
+    ----------
+    training : pandas.DataFrame
+        `training_set` rows.
+    vehicles : Mapping[str, str]
+        Vehicle of each mission id.
+    """
+    starts = training.groupby("mission")["time"].min()
+    out = {}
+    for vehicle in sorted({vehicles[m] for m in starts.index}):
+        own = starts[[vehicles[m] == vehicle for m in starts.index]]
+        split = float(np.median(own.to_numpy()))
+        out[vehicle] = {"split_s": split, "scored": sorted(own.index[own.to_numpy() >= split]),
+                        "fitted": sorted(starts.index[starts.to_numpy() < split])}
+    return out
+
+
+def prospective_evaluation(training: pd.DataFrame, indicator_set: str, settings: ClassifierSettings,
+                           vehicles: Mapping[str, str]) -> tuple[ClassifierEvaluation, dict[str, Any]]:
+    """Fit on the past, score the future (`prospective_split`); the same figures as `evaluate_classifier`.
+
+    A vehicle whose past holds one class only is not scored (listed under ``skipped``).
+
+    Returns
+    -------
+    evaluation : ClassifierEvaluation
+        Of the pooled scored missions, each at the threshold chosen on its own fit's training rows.
+    splits : dict
+        ``splits``: per vehicle ``split_s`` [s since 1970], ``fitted`` and ``scored`` missions; and
+        ``skipped`` vehicles with the reason.
+    """
+    columns = settings.indicator_columns(indicator_set)
+    limit = float(settings.evaluation.fpr_limit)
+    splits = prospective_split(training, vehicles)
+    parts, scores, thresholds, skipped = [], [], [], {}
+    for vehicle, split in splits.items():
+        past = training[training["mission"].isin(split["fitted"])]
+        future = training[training["mission"].isin(split["scored"])]
+        if past["fault"].nunique() < 2 or future.empty:
+            skipped[vehicle] = "the missions before the split hold one class only" if not future.empty else "none after"
+            continue
+        model, _ = _logit(past, columns, settings, None)
+        parts.append(future)
+        scores.append(np.asarray(model.predict(design_matrix(future, columns)), float))
+        thresholds.append(np.full(len(future), in_sample_threshold(model, past, columns, limit)))
+    if not parts:
+        raise ClassifyError(f"classifier {indicator_set}", "prospective: no vehicle has a past with both classes")
+    scored = pd.concat(parts, ignore_index=True)
+    evaluation = evaluate_scores(scored, np.concatenate(scores), np.concatenate(thresholds), indicator_set, settings,
+                                 scheme="prospective (per vehicle: fit before its median mission start)",
+                                 folds=len(parts), in_sample_folds=0)
+    return evaluation, {"splits": splits, "skipped": skipped}

@@ -16,6 +16,15 @@ passed through a rate-limited servo (`servo_response`), not as their logged posi
 what the vehicle should have done, so a jammed elevator or battery (whose logged position is the jammed
 one, consistent with the flight) shows as a residual; the reference's simulator likewise "responds
 directly to the control loop actuator commands" (§4).
+
+Inside a severe fault the open-loop simulation can run away (an 85 % loss of elevator lift sent the
+simulated pitch past a thousand degrees). A sample whose simulated state is beyond what the vehicle can do
+(`diverged_samples`, limits in ``configs/classifiers.yaml``) re-initialises its simulation from the measured
+state there (`bounded_simulation`): the residual stays a physical angle, and the samples served by such a
+restart carry ``diverged`` and the time since their simulation started (``since_reinit_s``) as indicators.
+Beside it, `prediction_errors` is a residual that cannot run away at all: the error of a
+``prediction_horizon_s``-ahead prediction from the measured state (a bounded horizon, so a fault shows as a
+recurring error instead of a drift).
 """
 from __future__ import annotations
 
@@ -36,10 +45,12 @@ from pipeline.vehicle.config import VehicleConfig
 from pipeline.vehicle.extensions import ModelExtensions
 from pipeline.vehicle.model import STATE_INDEX
 
-THETA, Z = STATE_INDEX["theta"], STATE_INDEX["z"]
+THETA, Z, Q, W = STATE_INDEX["theta"], STATE_INDEX["z"], STATE_INDEX["q"], STATE_INDEX["w"]
 RESIDUAL_COLUMNS = ("mission", "time", "depth_m", "depth_rate_m_s", "pitch_deg", "pitch_sim_deg",
                     "pitch_residual_deg", "depth_rate_sim_m_s", "depth_rate_residual_m_s", "elevator_deg",
-                    "elevator_saturated", "usable", "fault", "fault_kind", "episode")
+                    "elevator_saturated", "diverged", "since_reinit_s", "pitch_prediction_error_deg",
+                    "depth_rate_prediction_error_m_s", "elevator_servo_residual_deg",
+                    "mass_position_servo_residual_mm", "usable", "fault", "fault_kind", "episode")
 """Columns of `mission_residuals`, in order."""
 
 
@@ -169,23 +180,145 @@ def _settled_initial_states(vehicle: VehicleConfig, data: MissionData, extension
     return settled
 
 
+def diverged_samples(states: np.ndarray, measured: np.ndarray, classifier: ClassifierSettings) -> np.ndarray:
+    """Samples whose simulated state is beyond what the vehicle can do (``residuals.divergence_*``).
+
+    Parameters
+    ----------
+    states, measured : ndarray, shape (N, 12)
+        Simulated and measured states (SI, Eq. 2.9 order).
+    classifier : ClassifierSettings
+
+    Returns
+    -------
+    ndarray of bool, shape (N,)
+        True where a simulated state is not finite, |θ| or |q| or |w| passes its limit, or the pitch
+        residual |θ_measured − θ| passes ``divergence_pitch_residual_deg``.
+    """
+    r = classifier.residuals
+    finite = np.isfinite(states).all(axis=1)
+    with np.errstate(invalid="ignore"):
+        beyond = ((np.abs(states[:, THETA]) > math.radians(r.divergence_pitch_deg))
+                  | (np.abs(states[:, Q]) > math.radians(r.divergence_pitch_rate_deg_s))
+                  | (np.abs(states[:, W]) > r.divergence_heave_m_s)
+                  | (np.abs(measured[:, THETA] - states[:, THETA]) > math.radians(r.divergence_pitch_residual_deg)))
+    return ~finite | beyond
+
+
+def bounded_simulation(vehicle: VehicleConfig, data: MissionData, extensions: ModelExtensions, usable: np.ndarray,
+                       states: np.ndarray, segment: np.ndarray,
+                       classifier: ClassifierSettings) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Re-initialise every simulated segment from the measured state where it diverges, until none does.
+
+    Parameters
+    ----------
+    vehicle, data, extensions
+        As `simulate_residual_windows`.
+    usable : ndarray of bool, shape (N,)
+    states : ndarray, shape (N, 12)
+        Simulated state of every usable sample (its serving window's), changed in place.
+    segment : ndarray of int, shape (N,)
+        First sample of the simulation serving each usable sample (samples served by one simulation are
+        consecutive).
+    classifier : ClassifierSettings
+
+    Returns
+    -------
+    states : ndarray, shape (N, 12)
+    segment : ndarray of int, shape (N,)
+        As given, with the restarts' first samples.
+    diverged : ndarray of bool, shape (N,)
+        Samples served by a simulation restarted after a divergence.
+
+    Notes
+    -----
+    The first sample of a simulation is never taken as diverged (it is the measured state, or the window's
+    settled one), so every restart moves on by at least one sample and the loop ends.
+    """
+    n = usable.shape[0]
+    index = np.arange(n)
+    diverged = np.zeros(n, dtype=bool)
+    while True:
+        bad = usable & (segment != index) & diverged_samples(states, data.measured, classifier)
+        if not bad.any():
+            return states, segment, diverged
+        # the first bad sample of each serving simulation restarts it up to the end of what it serves
+        served_end = np.zeros(n, dtype=np.int64)
+        np.maximum.at(served_end, segment[usable], index[usable] + 1)
+        candidates = np.flatnonzero(bad)
+        _, first = np.unique(segment[candidates], return_index=True)
+        starts = candidates[first]
+        lengths = served_end[segment[starts]] - starts
+        out = run_segments(vehicle, data.controls, [extensions], data.measured[starts], starts, lengths,
+                           np.zeros(starts.size, np.int64), measured=data.measured,
+                           forced_states=DEFAULT_FORCED_STATES)
+        rows = np.concatenate([np.arange(a, a + m) for a, m in zip(starts, lengths)])
+        states[rows] = out
+        segment[rows] = np.repeat(starts, lengths)
+        diverged[rows] = True
+
+
 def simulate_residual_windows(vehicle: VehicleConfig, data: MissionData, extensions: ModelExtensions,
                               usable: np.ndarray, classifier: ClassifierSettings,
-                              settings: CalibrationSettings) -> np.ndarray:
-    """Simulated states of every sample from its oldest covering window: shape (N, 12), NaN where unusable."""
+                              settings: CalibrationSettings) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Simulated states of every sample from its oldest covering window, bounded by `bounded_simulation`.
+
+    Returns
+    -------
+    states : ndarray, shape (N, 12)
+        NaN where unusable.
+    since_start_s : ndarray, shape (N,)
+        Time since the serving simulation started (its window or its restart) [s]; NaN where unusable.
+    diverged : ndarray of bool, shape (N,)
+        See `bounded_simulation`.
+    """
     dt = data.controls.dt
     restart = max(1, int(round(classifier.residuals.restart_every_s / dt)))
     length = max(restart, int(round(classifier.residuals.window_s / dt)))
     starts, lengths, source = staggered_windows(usable, restart, length)
     states = np.full(data.measured.shape, np.nan)
+    since = np.full(usable.shape[0], np.nan)
     if starts.size == 0:
-        return states
+        return states, since, np.zeros(usable.shape[0], dtype=bool)
     x0 = _settled_initial_states(vehicle, data, extensions, starts, lengths, settings, classifier)
     out = run_segments(vehicle, data.controls, [extensions], x0, starts, lengths,
                        np.zeros(starts.size, np.int64), measured=data.measured, forced_states=DEFAULT_FORCED_STATES)
     inside = source >= 0
     states[inside] = out[source[inside]]
-    return states
+    offsets = np.concatenate(([0], np.cumsum(lengths)[:-1]))
+    segment = np.full(usable.shape[0], -1, dtype=np.int64)
+    segment[inside] = starts[np.searchsorted(offsets, source[inside], side="right") - 1]
+    states, segment, diverged = bounded_simulation(vehicle, data, extensions, inside, states, segment, classifier)
+    since[inside] = (np.flatnonzero(inside) - segment[inside]) * dt
+    return states, since, diverged
+
+
+def prediction_errors(vehicle: VehicleConfig, data: MissionData, extensions: ModelExtensions, usable: np.ndarray,
+                      classifier: ClassifierSettings) -> np.ndarray:
+    """Predicted state of every usable sample from the measured state ``prediction_horizon_s`` before it.
+
+    Each sample is predicted by its own simulation started from the measured state k samples earlier (k
+    from the horizon; fewer within the first k of a run of usable samples, none at a run's first sample,
+    which is its own measured state), driven by the same controls as the residual simulation. The error
+    cannot grow beyond what the vehicle can do within the horizon, whatever the fault.
+
+    Returns
+    -------
+    ndarray, shape (N, 12)
+        NaN where not usable.
+    """
+    dt = data.controls.dt
+    k = max(1, int(round(classifier.residuals.prediction_horizon_s / dt)))
+    predicted = np.full(data.measured.shape, np.nan)
+    for a, b in runs_of(usable):
+        target = np.arange(a, b)
+        starts = np.maximum(target - k, a)
+        lengths = target - starts + 1
+        out = run_segments(vehicle, data.controls, [extensions], data.measured[starts], starts, lengths,
+                           np.zeros(starts.size, np.int64), measured=data.measured,
+                           forced_states=DEFAULT_FORCED_STATES)
+        predicted[target] = out[np.cumsum(lengths) - 1]
+    return predicted
 
 
 def mission_residuals(tables: MissionTables, vehicle: VehicleConfig, extensions: ModelExtensions,
@@ -211,13 +344,20 @@ def mission_residuals(tables: MissionTables, vehicle: VehicleConfig, extensions:
         without the absolute value), ``depth_rate_residual_m_s`` = observed − simulated depth rate [m/s,
         positive down], ``elevator_saturated`` where |elevator| is within ``saturation_margin_deg`` of
         the vehicle's ``elevator_limit``, ``usable`` as `usable_mask`, ``fault`` 0/1 and ``fault_kind`` from the
-        catalogue, ``episode`` as `fault_episodes`. Simulated and residual columns are NaN where not usable.
+        catalogue, ``episode`` as `fault_episodes`; ``diverged`` and ``since_reinit_s`` [s] as
+        `simulate_residual_windows`; ``pitch_prediction_error_deg`` and ``depth_rate_prediction_error_m_s``
+        the observed minus `prediction_errors`' prediction; ``elevator_servo_residual_deg`` and
+        ``mass_position_servo_residual_mm`` the logged actuator position minus its command through the
+        servo (zero with ``actuator_inputs: measured``). Simulated and residual columns are NaN where not
+        usable.
     """
     classifier = classifier or load_classifier_settings()
     data = mission_data(tables, vehicle, settings)
     usable = usable_mask(data, tables, settings)
-    simulated = simulate_residual_windows(vehicle, commanded_controls(data, tables, vehicle, classifier), extensions, usable,
-                                          classifier, settings)
+    commanded = commanded_controls(data, tables, vehicle, classifier)
+    simulated, since, diverged = simulate_residual_windows(vehicle, commanded, extensions, usable, classifier,
+                                                           settings)
+    predicted = prediction_errors(vehicle, commanded, extensions, usable, classifier)
     pitch = np.degrees(np.where(tables.state["valid"].to_numpy(bool), tables.state["theta"].to_numpy(float), np.nan))
     pitch_sim = np.degrees(simulated[:, THETA])
     depth_rate_sim = kinematic_depth_rate(simulated)
@@ -239,6 +379,12 @@ def mission_residuals(tables: MissionTables, vehicle: VehicleConfig, extensions:
         "depth_rate_residual_m_s": data.depth_rate - depth_rate_sim,
         "elevator_deg": elevator,
         "elevator_saturated": np.abs(np.nan_to_num(elevator)) >= limit,
+        "diverged": diverged,
+        "since_reinit_s": since,
+        "pitch_prediction_error_deg": pitch - np.degrees(predicted[:, THETA]),
+        "depth_rate_prediction_error_m_s": data.depth_rate - kinematic_depth_rate(predicted),
+        "elevator_servo_residual_deg": np.degrees(data.controls.elevator - commanded.controls.elevator),
+        "mass_position_servo_residual_mm": 1e3 * (data.controls.mass_position - commanded.controls.mass_position),
         "usable": usable,
         "fault": fault.astype(np.int64),
         "fault_kind": kind.astype(str),

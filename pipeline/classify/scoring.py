@@ -9,13 +9,22 @@ import pandas as pd
 from pipeline.classify.indicators import indicator_frame
 from pipeline.classify.pooled import design_matrix
 from pipeline.classify.registry import model_columns
-from pipeline.classify.settings import ClassifierSettings
+from pipeline.classify.settings import ClassifierSettings, ClassifyError
 
 
 def score_frame(frame: pd.DataFrame, results: Any, settings: ClassifierSettings) -> pd.DataFrame:
-    """Fault probability of every usable row of a residual frame under fitted logit ``results``."""
+    """Fault probability of every usable row of a residual frame under fitted logit ``results``.
+
+    Raises
+    ------
+    ClassifyError
+        If a usable row has a non-finite indicator (never dropped).
+    """
     indicators = indicator_frame(frame, settings)
-    usable = frame["usable"].to_numpy(bool) & np.isfinite(indicators.to_numpy()).all(axis=1)
+    usable = frame["usable"].to_numpy(bool)
+    lost = usable & ~np.isfinite(indicators.to_numpy()).all(axis=1)
+    if lost.any():
+        raise ClassifyError("scoring", f"{int(lost.sum())} usable samples have a non-finite indicator")
     probability = np.full(len(frame), np.nan)
     if usable.any():
         exog = design_matrix(indicators[usable], model_columns(results))

@@ -38,6 +38,11 @@ class ResidualSettings:
     initial_state_fit_s: float
     actuator_inputs: str
     saturation_margin_deg: float
+    divergence_pitch_deg: float
+    divergence_pitch_rate_deg_s: float
+    divergence_heave_m_s: float
+    divergence_pitch_residual_deg: float
+    prediction_horizon_s: float
 
 
 @dataclass(frozen=True)
@@ -55,6 +60,11 @@ class EvaluationSettings:
     fpr_limit: float
     detection_grace_s: float
     alarm_merge_s: float
+    detection_lead_s: float
+    bootstrap_replicates: int
+    bootstrap_seed: int
+    isolation_c: float
+    isolation_min_window_s: float
     sigmoid_bins: int
 
 
