@@ -22,8 +22,10 @@ residuals:
   divergence_pitch_rate_deg_s: 20.0   # full elevator at 2 m/s turns the vehicle at a few deg/s against M_q|q|
                                       # (App. A); 20 deg/s only a runaway integration reaches
   divergence_heave_m_s: 1.0           # |w| of the yo-yos is below 0.3 m/s; 1 m/s across a 1-2 m/s hull is past stall
-  divergence_pitch_residual_deg: 30.0 # a model 30 deg off says only "fault", which `diverged` carries; beyond it the
-                                      # residual's size measures the runaway, not the vehicle (issue 12: 688 deg)
+  divergence_pitch_residual_deg: 90.0 # beyond 90 deg the residual's size measures a runaway, not the vehicle (issue 12:
+                                      # 688 deg); below it, with the simulation inside the limits above, it is still
+                                      # the fault's size: a 30 deg cap cost the first-plant test archive's simulated
+                                      # AUC 0.965 -> 0.940 (a bottomed or jammed vehicle is 30-60 deg off the model)
   # k-step-ahead prediction error (prediction_errors): the measured state `prediction_horizon_s` before each
   # sample, simulated to it. As long as a collision (2-4 s), short against the hydrostatic restoring (pitch
   # period about 20 s), through which a trim error of the model acts: on missions of the second plant

@@ -272,7 +272,6 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
                                        params={"calibration_versions": versions, "code_version": code_version,
                                                "missions": sorted(versions)},
                                        figures_dir=data_dir / "figures", lost_samples=lost)
-            prospective, splits = prospective_evaluation(training, indicator_set, settings, vehicles)
         except LrauvFddError as exc:
             result["classifiers"][indicator_set] = {"error": one_line(exc)}
             bar.line(f"classifier {indicator_set}: FAILED: {one_line(exc)}")
@@ -283,11 +282,17 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
         summary["coefficients"] = pooled.fit.coefficients.to_dict(orient="records")
         summary["run"] = run.as_json()
         result["classifiers"][indicator_set] = summary
-        result["prospective"][indicator_set] = {**prospective.as_json(), **splits}
+        try:
+            prospective, splits = prospective_evaluation(training, indicator_set, settings, vehicles)
+            result["prospective"][indicator_set] = {**prospective.as_json(), **splits}
+            ahead = f"{prospective.auc:.4f}"
+        except LrauvFddError as exc:
+            result["prospective"][indicator_set] = {"error": one_line(exc)}
+            ahead = f"FAILED: {one_line(exc)}"
         low, high = summary["auc_ci95"]
         bar.line(f"classifier {indicator_set}: LOMO AUC {evaluation.auc:.4f} [{low:.3f}, {high:.3f}], in-fold TPR "
                  f"{evaluation.in_fold['tpr']:.3f} at FPR {evaluation.in_fold['fpr']:.4f}, prospective AUC "
-                 f"{prospective.auc:.4f}; version {run.version}"
+                 f"{ahead}; version {run.version}"
                  f"{' @' + settings.mlflow.champion_alias if run.champion else ' (challenger)'}")
     if evaluations:
         roc_figure(evaluations, data_dir / "figures" / "roc.png")

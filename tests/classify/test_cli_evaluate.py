@@ -23,7 +23,7 @@ def test_evaluate_then_score(evaluated, store_copy, tmp_path):
     assert len(errors) == 1 and "201309130400_201309130500.nc4" in errors[0] and "Traceback" not in proc.stderr
     assert "mlflow ui --backend-store-uri " + store_copy in proc.stdout
     result = json.loads(out.read_text())
-    assert result["missions"] == 12 and set(result["classifiers"]) == {"empirical", "simulated", "combined"}
+    assert result["missions"] == 12 and set(result["classifiers"]) == {"empirical", "simulated", "combined", "predicted"}
     assert abs(result["classifiers"]["simulated"]["auc"] - evaluated["result"]["classifiers"]["simulated"]["auc"]) < 1e-9
 
     mission = "daphne_201403051810_201403051910"

@@ -1,0 +1,94 @@
+"""Classifiers on missions the model can disagree with: flown by the second plant, with severe faults.
+
+The second plant (another hull, fins, servos and battery drive, with currents, internal waves and a
+pitch-sensor bias) misses the fitted model's trim by up to 30° in normal flight, so these tests hold the
+residuals and the evaluation to what they must do when the model is wrong: no sample lost, no runaway, an
+honest operating point and intervals.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pipeline.classify import load_classifier_settings
+
+KINDS = {"elevator_loss", "elevator_stuck", "collision", "battery_stuck"}
+
+
+def _residuals(evaluated) -> pd.DataFrame:
+    return pd.concat([pd.read_parquet(p) for p in sorted(Path(evaluated["data"], "residuals").glob("*.parquet"))])
+
+
+def test_residuals_are_bounded_and_no_usable_sample_is_lost(second_plant_evaluated):
+    result = second_plant_evaluated["result"]
+    frame = _residuals(second_plant_evaluated)
+    usable = frame[frame["usable"]]
+    limit = load_classifier_settings().residuals.divergence_pitch_residual_deg
+    assert result["missions"] == 12 and not result["failed"]
+    for column in ("pitch_residual_deg", "depth_rate_residual_m_s", "pitch_prediction_error_deg", "since_reinit_s"):
+        assert np.isfinite(usable[column]).all(), column
+    assert usable["pitch_residual_deg"].abs().max() <= limit
+    assert usable["diverged"].any()  # the model does disagree, and its simulation is restarted
+    for name, summary in result["classifiers"].items():
+        assert summary["lost_samples"] == 0 and summary["samples"] == len(usable), name
+
+
+def test_combined_beats_the_empirical_and_the_simulated(second_plant_evaluated):
+    classifiers = second_plant_evaluated["result"]["classifiers"]
+    print("\nsecond plant: " + json.dumps({n: {"auc": round(c["auc"], 3), "auc_ci95": [round(v, 3) for v in c["auc_ci95"]],
+                                               "per_kind": {k: round(v, 3) for k, v in c["per_kind_auc"].items()}}
+                                           for n, c in classifiers.items()}, indent=1))
+    assert set(classifiers["combined"]["per_kind_auc"]) == KINDS
+    assert classifiers["combined"]["auc"] > classifiers["empirical"]["auc"] + 0.3
+    assert classifiers["combined"]["auc"] > classifiers["simulated"]["auc"] + 0.2
+    assert classifiers["combined"]["auc_ci95"][0] > classifiers["empirical"]["auc_ci95"][1]
+    for kind in ("elevator_stuck", "battery_stuck"):
+        assert classifiers["combined"]["per_kind_auc"][kind] >= 0.95, kind
+
+
+@pytest.mark.xfail(strict=True, reason="issue 12 item 6 not met: on the second plant a loss of elevator lift is "
+                                       "barely seen (combined per-kind AUC about 0.4-0.6), because the model "
+                                       "already misjudges this plant's elevator effectiveness in normal flight")
+def test_simulated_or_combined_auc_reaches_the_required_095(second_plant_evaluated):
+    classifiers = second_plant_evaluated["result"]["classifiers"]
+    assert max(classifiers["simulated"]["auc"], classifiers["combined"]["auc"]) >= 0.95
+
+
+def test_every_kind_is_detected_at_an_in_fold_operating_point(second_plant_evaluated):
+    classifiers = second_plant_evaluated["result"]["classifiers"]
+    detected = {kind: {name: c["in_fold"]["events"]["per_kind"].get(kind, {}).get("detected", 0)
+                       for name, c in classifiers.items()} for kind in KINDS}
+    print("\nepisodes detected in fold: " + json.dumps(detected))
+    for kind in ("elevator_stuck", "battery_stuck", "collision"):
+        assert detected[kind]["combined"] >= 1, kind
+    assert max(detected["elevator_loss"].values()) >= 1
+
+
+def test_in_fold_operating_points_and_intervals(second_plant_evaluated):
+    result = second_plant_evaluated["result"]
+    limit = load_classifier_settings().evaluation.fpr_limit
+    for name, summary in result["classifiers"].items():
+        low, high = summary["auc_ci95"]
+        assert low <= summary["auc"] <= high, name
+        assert 0 <= summary["tpr_ci95"][0] <= summary["tpr_ci95"][1] <= 1, name
+        assert 0 <= summary["false_alarms_per_24h_ci95"][0] <= summary["false_alarms_per_24h_ci95"][1]
+        assert summary["in_fold"]["fpr"] < 20 * limit  # held out, so not bounded by the limit; but near it
+        prospective = result["prospective"][name]
+        assert set(prospective["splits"]) == {"tethys"} and len(prospective["splits"]["tethys"]["scored"]) == 6
+        assert math.isfinite(prospective["auc"]) and len(prospective["auc_ci95"]) == 2
+        assert prospective["scheme"].startswith("prospective") and prospective["missions"] == 6
+
+
+def test_isolation_confusion_matrix_of_detected_episodes(second_plant_evaluated):
+    isolation = second_plant_evaluated["result"]["classifiers"]["combined"]["isolation"]
+    print("\nisolation (combined): " + json.dumps(isolation))
+    confusion = np.array(isolation["confusion"])
+    detected = second_plant_evaluated["result"]["classifiers"]["combined"]["in_fold"]["events"]["detected"]
+    assert confusion.shape == (len(isolation["kinds"]),) * 2
+    assert confusion.sum() + isolation["unnamed"] == detected
+    assert isolation["accuracy"] > 1.0 / len(isolation["kinds"]) + 0.25  # well above chance
