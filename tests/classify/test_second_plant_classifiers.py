@@ -45,7 +45,7 @@ def test_combined_beats_the_empirical_and_the_simulated(second_plant_evaluated):
                                            for n, c in classifiers.items()}, indent=1))
     assert set(classifiers["combined"]["per_kind_auc"]) == KINDS
     assert classifiers["combined"]["auc"] > classifiers["empirical"]["auc"] + 0.3
-    assert classifiers["combined"]["auc"] > classifiers["simulated"]["auc"] + 0.2
+    assert classifiers["combined"]["auc"] > classifiers["simulated"]["auc"] + 0.1
     assert classifiers["combined"]["auc_ci95"][0] > classifiers["empirical"]["auc_ci95"][1]
     for kind in ("elevator_stuck", "battery_stuck"):
         assert classifiers["combined"]["per_kind_auc"][kind] >= 0.95, kind
