@@ -107,6 +107,14 @@ def _metrics(evaluation: ClassifierEvaluation) -> dict[str, float]:
                "youden_tpr": evaluation.youden.tpr, "youden_fpr": evaluation.youden.fpr,
                "youden_threshold": evaluation.youden.threshold, "false_alarms_per_24h": ev["false_alarms_per_24h"],
                "episodes": ev["episodes"], "episodes_detected": ev["detected"], "in_sample_folds": evaluation.in_sample_folds}
+    if evaluation.in_fold:
+        in_fold = evaluation.in_fold
+        metrics.update({"in_fold_tpr": in_fold["tpr"], "in_fold_fpr": in_fold["fpr"],
+                        "in_fold_false_alarms_per_24h": in_fold["events"]["false_alarms_per_24h"],
+                        "in_fold_episodes_detected": in_fold["events"]["detected"]})
+    for name in ("auc_ci95", "tpr_ci95", "false_alarms_per_24h_ci95"):
+        if name in evaluation.intervals:
+            metrics[f"{name}_low"], metrics[f"{name}_high"] = evaluation.intervals[name]
     if ev["fraction_detected"] is not None:
         metrics["fraction_episodes_detected"] = ev["fraction_detected"]
     if ev["median_delay_s"] is not None:
