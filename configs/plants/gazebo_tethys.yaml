@@ -6,7 +6,7 @@
 #   model.sdf    = lrauv_description/models/tethys_equipped/model.sdf (plugins: hydrodynamics, LiftDrag, thruster)
 #   model.sdf.in = lrauv_description/models/tethys/model.sdf.in      (links, masses, inertias, joints)
 #   Hydro        = lrauv_gazebo_plugins/src/HydrodynamicsPlugin.cc
-# and shared/notes/gazebo-tethys.md, which lists them. That model faces −X: its +x is aft, so a position
+# That model faces −X: its +x is aft, so a position
 # x_sdf there is x = −x_sdf in the SNAME body axes used here (x forward, y starboard, z down, origin at the
 # centre of buoyancy of the hull). "Ours" marks a value osrf/lrauv does not state, with the reason for it.
 name: gazebo_tethys

@@ -5,7 +5,7 @@ chain and vehicle file that calibration fits, so its data always lie inside the 
 does not: it calls nothing of `pipeline.vehicle.model`, of the actuator chain in
 `pipeline.vehicle.extensions`, of calibration or of diagnosis, and its parameters live in
 ``configs/plants/*.yaml``, which calibration never reads. Its structure is that of osrf/lrauv's Gazebo
-Tethys (``shared/notes/gazebo-tethys.md``):
+Tethys (osrf/lrauv, Apache-2.0; the files are named in ``configs/plants/gazebo_tethys.yaml``):
 
 * hull (``HydrodynamicsPlugin.cc`` with ``enable_coriolis`` false): diagonal added mass M_A and diagonal
   quadratic damping D(ν_r) only; no added-mass Coriolis and centripetal terms, hence no Munk moment and no
