@@ -5,6 +5,7 @@ Every stage's error (`pipeline.errors.LrauvFddError`) is printed as one line on 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import Sequence
@@ -126,9 +127,15 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
             failed += 1
             continue
         summary = diagnosis.as_json()
+        held = summary["heldout"]
+        rmse = (held["pitch_rmse_deg_before"], held["pitch_rmse_deg_after"])
+        if not all(math.isfinite(value) for value in rmse):  # a NaN RMSE is never a result
+            print(f"lrauv-fdd: error: {path}: held-out pitch RMSE is not finite ({rmse[0]} -> {rmse[1]} deg): "
+                  "the simulation or the log holds non-finite values", file=sys.stderr)
+            failed += 1
+            continue
         results.append(summary)
         named = ", ".join(f"{c['name']} {c['estimate']:.3g} {c['unit']}" for c in summary["causes"]) or "nothing beyond noise"
-        held = summary["heldout"]
         print(f"{summary['mission']}: {summary['windows_used']} windows; causes: {named}; held-out pitch RMSE "
               f"{held['pitch_rmse_deg_before']:.2f} -> {held['pitch_rmse_deg_after']:.2f} deg")
         if args.report:

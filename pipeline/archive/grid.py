@@ -18,7 +18,7 @@ from pipeline.archive.discover import FaultInterval, SyslogLabels
 from pipeline.archive.raw_log import RawLog, Series
 from pipeline.archive.units import VARIABLES
 from pipeline.errors import ArchiveError
-from pipeline.vehicle.config import default_vehicle_path, load_vehicle_config, vehicle_for
+from pipeline.vehicle.config import shipped_vehicle
 
 DEFAULT_GRID_S = 0.4
 """Grid step [s]: the LRAUV control cycle (2.5 Hz), the step the reference's simulator used."""
@@ -306,7 +306,7 @@ def _labels(
 def vehicle_speed_per_prop_rate(vehicle: str | None) -> float:
     """The propeller advance ratio [m/s per rad/s] of a vehicle's configuration (the shipped
     ``configs/vehicles/<vehicle>.yaml``, else the baseline Tethys)."""
-    return vehicle_for(vehicle, load_vehicle_config(default_vehicle_path())).coefficients.speed_per_prop_rate
+    return shipped_vehicle(vehicle).coefficients.speed_per_prop_rate
 
 
 def check_grid_settings(

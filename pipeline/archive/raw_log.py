@@ -10,7 +10,12 @@ Time sanity rules (every timestamp is seconds since 1970-01-01T00:00:00Z):
   whole log: ``bad_time``.
 * NaN or infinite value at a good time: ``non_finite_value``.
 * The fewest remaining samples are dropped so that times strictly increase (the longest increasing
-  subsequence is kept); duplicated times count here too: ``out_of_order``.
+  subsequence is kept); duplicated times count here too: ``out_of_order``. When more than
+  ``max_out_of_order_fraction`` of a series would go (``configs/physical_ranges.yaml``), time runs backwards:
+  the log is refused, saying so.
+
+Value rules (`pipeline.archive.ranges`): a sample outside its variable's physical range is masked and counted
+(``provenance["out_of_range_samples"]``); a series mostly outside, or an angle spanning more than its kind can, is refused.
 """
 from __future__ import annotations
 
@@ -22,9 +27,12 @@ from typing import Any
 import numpy as np
 
 from pipeline.archive.discover import MissionIdentity, sha256_of
+from pipeline.archive.ranges import PhysicalRanges, RangeSpec, check_span, load_physical_ranges, mask_out_of_range, variable_range
 from pipeline.archive.units import VARIABLES, si_factor
 from pipeline.errors import ArchiveError
 from pipeline.jit import kernel
+from pipeline.vehicle.coefficients import VehicleCoefficients
+from pipeline.vehicle.config import shipped_vehicle
 
 PLAUSIBLE_TIME_S = (946_684_800.0, 4_102_444_800.0)
 """Timestamps outside [2000-01-01, 2100-01-01) are bogus (0, 1970, far future) [s since 1970]."""
@@ -189,6 +197,25 @@ def _log_median_time(logged: Mapping[str, LoggedSeries]) -> float:
     return float(np.median(plausible)) if len(plausible) else float("nan")
 
 
+def _check_time_order(path: str | Path, variable: str, dropped: Mapping[str, int], kept: int,
+                      max_fraction: float) -> None:
+    """Refuse a series whose timestamps mostly run backwards (more than ``max_fraction`` out of order)."""
+    ordered = kept + dropped["out_of_order"]
+    if ordered and dropped["out_of_order"] > max_fraction * ordered:
+        raise ArchiveError(path, f"{variable}: time decreases: {dropped['out_of_order']} of {ordered} samples "
+                                 "are out of order (the clock runs backwards)")
+
+
+def _screen(path: str | Path, raw: LoggedSeries, unit: str, values: np.ndarray, ranges: PhysicalRanges,
+            spec: RangeSpec, coefficients: VehicleCoefficients) -> tuple[np.ndarray, int]:
+    """Mask of the samples inside the variable's physical range and the count outside (see `pipeline.archive.ranges`)."""
+    low, high = variable_range(spec, coefficients)
+    keep, outside = mask_out_of_range(values, low, high, ranges.screening.max_outlier_fraction, source=path,
+                                      variable=raw.source, unit=unit, logged_unit=raw.unit)
+    check_span(values[keep], spec.max_span, source=path, variable=raw.source, unit=unit, logged_unit=raw.unit)
+    return keep, outside
+
+
 def assemble_raw_log(
     path: str | Path,
     log_format: str,
@@ -198,8 +225,9 @@ def assemble_raw_log(
     mission: MissionIdentity,
     extra_provenance: Mapping[str, Any] | None = None,
     sha256: str | None = None,
+    ranges: PhysicalRanges | None = None,
 ) -> RawLog:
-    """Convert a reader's series to SI, clean them and check the required variables.
+    """Convert a reader's series to SI, clean and screen them, and check the required variables.
 
     Parameters
     ----------
@@ -218,20 +246,27 @@ def assemble_raw_log(
         Reader-specific provenance entries.
     sha256
         The file's checksum when the caller has it already (else it is computed here).
+    ranges
+        Physical ranges (default ``configs/physical_ranges.yaml``), vehicle bounds from the shipped file of
+        ``mission.vehicle``.
 
     Raises
     ------
     ArchiveError
         If a required variable is absent or has fewer than two usable samples, or a unit is unknown
-        (for any variable, optional ones included).
+        (for any variable, optional ones included), time runs backwards, or a series is out of its
+        physical range (`pipeline.archive.ranges`).
     """
     absent = [spec.paths[0] for spec in VARIABLES if spec.required and spec.name not in logged]
     if absent:
         raise ArchiveError(path, f"missing required variable(s): {', '.join(absent)}")
     reference_s = _log_median_time(logged)
+    ranges = ranges or load_physical_ranges()
+    coefficients = shipped_vehicle(mission.vehicle).coefficients
     cleaned_times: list[np.ndarray] = []
     series: dict[str, Series] = {}
     dropped: dict[str, dict[str, int]] = {}
+    out_of_range: dict[str, int] = {}
     ignored: dict[str, str] = {}
     for spec in VARIABLES:
         raw = logged.pop(spec.name, None)
@@ -243,6 +278,11 @@ def assemble_raw_log(
         time, values, dropped[spec.name] = clean_series(
             np.asarray(raw.time_s, dtype=float), values, reference_s
         )
+        _check_time_order(path, raw.source, dropped[spec.name], len(values), ranges.screening.max_out_of_order_fraction)
+        if spec.name in ranges.ranges and len(values):
+            keep, out_of_range[spec.name] = _screen(path, raw, spec.quantity.value, values,
+                                                               ranges, ranges.ranges[spec.name], coefficients)
+            time, values = time[keep], values[keep]
         time = shared_array(time, cleaned_times)
         if len(time) >= 2:
             series[spec.name] = Series(time, values, raw.source, raw.unit)
@@ -255,6 +295,7 @@ def assemble_raw_log(
         "format": log_format,
         "sha256": sha256 or sha256_of(path),
         "dropped_samples": dropped,
+        "out_of_range_samples": out_of_range,
         "ignored_inputs": ignored,
         **(extra_provenance or {}),
     }

@@ -147,3 +147,8 @@ def vehicle_for(name: str | None, default: VehicleConfig) -> VehicleConfig:
     vehicle), else ``default``."""
     path = default.files[-1].parent / f"{name}.yaml" if name else None
     return load_vehicle_config(path) if path is not None and path.exists() else default
+
+
+def shipped_vehicle(name: str | None) -> VehicleConfig:
+    """The shipped ``configs/vehicles/<name>.yaml`` of the vehicle that flew a log, else the baseline Tethys."""
+    return vehicle_for(name, load_vehicle_config(default_vehicle_path()))
