@@ -162,6 +162,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     import json
 
     from pipeline.atomic import atomic_path
+    from pipeline.classify.registry import ClassifierRun
     from pipeline.runner import evaluate_archive
 
     result = evaluate_archive(args.archive, faults=args.faults, data_dir=args.data, vehicle=args.vehicle,
@@ -173,7 +174,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         kinds = ", ".join(f"{k} {v:.3f}" for k, v in summary["per_kind_auc"].items())
         print(f"{name}: LOMO AUC {summary['auc']:.4f}; TPR {summary['tpr']:.3f} at FPR {summary['fpr']:.4f} "
               f"(p >= {summary['threshold']:.3g}); per kind: {kinds}; version {summary['run']['version']}"
-              f"{' (champion)' if summary['run']['champion'] else ' (challenger)'}")
+              f" {ClassifierRun(**summary['run']).role_text()}")
     for failure in result["failed"]:
         print(f"lrauv-fdd: error: {failure['mission']} ({failure['stage']}): {failure['error']}", file=sys.stderr)
     print(f"evaluated {result['missions']} missions, {len(result['failed'])} failed; see the runs with: "
@@ -181,7 +182,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     if args.json:
         with atomic_path(args.json) as tmp:
             tmp.write_text(json.dumps(result, indent=1, default=float))
-    return 2 if result["failed"] else 0
+    classifier_failed = any("error" in summary for summary in result["classifiers"].values())
+    return 2 if result["failed"] or classifier_failed else 0
 
 
 def _cmd_score(args: argparse.Namespace) -> int:

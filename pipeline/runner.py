@@ -23,7 +23,6 @@ from pipeline.archive import (
     LogIdentity,
     MissionTables,
     build_tables,
-    discover_logs,
     find_fault_catalogue,
     identify_log,
     ingest_logs,
@@ -31,8 +30,9 @@ from pipeline.archive import (
     read_log,
     read_syslog,
     read_tables,
+    scan_archive,
 )
-from pipeline.archive.discover import FaultInterval
+from pipeline.archive.discover import FaultInterval, LogEntry, sha256_of
 from pipeline.archive.store import table_paths
 from pipeline.atomic import atomic_path
 from pipeline.calibration import Calibration
@@ -138,6 +138,28 @@ def cached_calibration(tables: MissionTables, vehicle: VehicleConfig, settings: 
     return calibration
 
 
+def current_tables(entry: LogEntry, tables_dir: Path, catalogue: Path | None) -> MissionTables | None:
+    """The stored tables of a log when they are still its tables, else None (ingest again).
+
+    Checked: the pair is complete (`read_tables`), it came from this log's path and content (SHA-256 in the
+    tables' metadata), and it is newer than everything else it depends on (the fault catalogue, the syslog).
+    """
+    state_path, control_path = table_paths(tables_dir, entry.mission_id)
+    if not state_path.exists() or not control_path.exists():
+        return None
+    try:
+        tables = read_tables(state_path, control_path)
+    except ArchiveError:
+        return None
+    source = tables.metadata["source"]
+    labels = [p for p in (catalogue, entry.syslog) if p is not None]
+    written = min(state_path.stat().st_mtime, control_path.stat().st_mtime)
+    if (source.get("sha256") != sha256_of(entry.path) or Path(source["path"]).resolve() != entry.path.resolve()
+            or any(p.stat().st_mtime > written for p in labels)):
+        return None
+    return tables
+
+
 class _Progress:
     """A tqdm bar on a terminal, plain lines otherwise, nothing when disabled."""
 
@@ -212,19 +234,21 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
     calibration_settings_ = load_calibration_settings(settings_path)
     tracking_uri = tracking_uri or settings.tracking_uri()
     code_version = package_version()
-    entries = discover_logs(root)
-    bar = _Progress(len(entries), progress)
-    frames, versions, failed = [], {}, []
-    for entry in entries:
+    scan = scan_archive(root)
+    bar = _Progress(len(scan.entries), progress)
+    frames, versions = [], {}
+    failed = [{"mission": c.mission_id, "stage": "discover", "error": str(c)} for c in scan.conflicts]
+    for conflict in scan.conflicts:
+        bar.line(f"{conflict.mission_id}: SKIPPED: {conflict}")
+    for entry in scan.entries:
         stage = "ingest"
         try:
-            state_path, control_path = table_paths(tables_dir, entry.mission_id)
-            newest = max([entry.path.stat().st_mtime] + ([catalogue.stat().st_mtime] if catalogue else []))
-            if not control_path.exists() or control_path.stat().st_mtime < newest:
+            tables = current_tables(entry, tables_dir, catalogue)
+            if tables is None:
                 outcome = ingest_logs([entry.path], tables_dir, faults_csv=catalogue)[0]
                 if not outcome.ok:
                     raise ArchiveError(entry.path, (outcome.error or "ingestion failed").removeprefix(f"{entry.path}: "))
-            tables = read_tables(state_path, control_path)
+                tables = read_tables(*outcome.outputs)
             mission_vehicle_ = vehicle_for(entry.vehicle, default_vehicle)
             stage = "calibration"
             calibration = cached_calibration(tables, mission_vehicle_, calibration_settings_, data_dir / "calibration",
@@ -270,7 +294,7 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
         result["classifiers"][indicator_set] = summary
         bar.line(f"classifier {indicator_set}: LOMO AUC {evaluation.auc:.4f}, TPR {evaluation.at_fpr_limit.tpr:.3f} "
                  f"at FPR {evaluation.at_fpr_limit.fpr:.4f}; version {run.version}"
-                 f"{' @' + settings.mlflow.champion_alias if run.champion else ' (challenger)'}")
+                 f"{' @' + settings.mlflow.champion_alias if run.champion else ' ' + run.role_text()}")
     if evaluations:
         roc_figure(evaluations, data_dir / "figures" / "roc.png")
     return result

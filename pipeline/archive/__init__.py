@@ -6,12 +6,14 @@ store the pair as Parquet with metadata (`store`), and ``ingest_logs`` does all 
 ``write_lrauv_nc4`` writes the LRAUV NetCDF4 layout (used by the mission synthesiser).
 """
 from pipeline.archive.discover import (
+    ArchiveScan,
     FaultInterval,
     LogEntry,
     LogIdentity,
     MissionIdentity,
     SyslogEvent,
     SyslogLabels,
+    check_mission_id,
     discover_logs,
     find_fault_catalogue,
     find_log,
@@ -20,6 +22,7 @@ from pipeline.archive.discover import (
     log_entry,
     mission_identity,
     read_syslog,
+    scan_archive,
     syslog_for,
 )
 from pipeline.archive.ingest import IngestOutcome, ingest_logs, read_log
@@ -44,6 +47,7 @@ __all__ = [
     "METADATA_KEY",
     "METADATA_NAME",
     "STATE_UNITS",
+    "ArchiveScan",
     "FaultInterval",
     "IngestOutcome",
     "LogEntry",
@@ -55,6 +59,7 @@ __all__ = [
     "SyslogEvent",
     "SyslogLabels",
     "build_tables",
+    "check_mission_id",
     "discover_logs",
     "find_fault_catalogue",
     "find_log",
@@ -67,6 +72,7 @@ __all__ = [
     "read_frame",
     "read_syslog",
     "read_tables",
+    "scan_archive",
     "syslog_for",
     "tables_of",
     "write_frame",

@@ -50,6 +50,9 @@ def _read_rows(path: Path) -> tuple[list[str], list[list[str]]]:
     if not text.endswith("\n"):
         raise ArchiveError(path, "last row does not end with a newline (truncated file?)")
     header, body = rows[0], rows[1:]
+    repeated = sorted({name for name in header if header.count(name) > 1})
+    if repeated:
+        raise ArchiveError(path, f"column name(s) {', '.join(repeated)} repeated in the header")
     if tuple(header[: len(HEADER_START)]) != HEADER_START:
         raise ArchiveError(
             path, "not an LRAUV unserialize CSV: header must start with Timestamp,EpochSeconds"

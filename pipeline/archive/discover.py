@@ -120,6 +120,24 @@ class SyslogLabels:
     unparsed_lines: int
 
 
+MISSION_ID = re.compile(r"[A-Za-z0-9_-]+_[A-Za-z0-9_-]*")
+"""Every mission id (``<vehicle>_<stem>``, both `partition_safe`) matches this, and nothing else is one: no
+``/``, ``.`` or other character that could make a path of it."""
+
+
+def check_mission_id(key: str) -> str:
+    """``key`` when it is a mission id (:data:`MISSION_ID`).
+
+    Raises
+    ------
+    ArchiveError
+        Naming the key, when it is not.
+    """
+    if not MISSION_ID.fullmatch(key):
+        raise ArchiveError(repr(key), "not a mission id: <vehicle>_<log stem> with only A-Z, a-z, 0-9, _ and -")
+    return key
+
+
 def partition_safe(text: str) -> str:
     """Replace every run of characters outside ``[A-Za-z0-9_-]`` by ``-``."""
     return re.sub(r"[^A-Za-z0-9_-]+", "-", text).strip("-")
@@ -218,7 +236,7 @@ def find_log(root: str | Path, mission_id: str, *, mbari_layout: bool) -> LogEnt
                 entry = log_entry(path)
                 if entry.mission_id == mission_id:
                     return entry
-    for entry in discover_logs(root):
+    for entry in scan_archive(root).entries:
         if entry.mission_id == mission_id:
             return entry
     raise ArchiveError(root, f"no log of mission {mission_id} in the archive")
@@ -250,8 +268,37 @@ def _vehicle_attribute(path: Path) -> str | None:
         return None
 
 
-def discover_logs(root: str | Path, *, vehicle: str | None = None) -> list[LogEntry]:
-    """Find every ``.nc4`` and ``.csv`` log under ``root`` (MBARI layout or a flat folder).
+@dataclass(frozen=True)
+class LogConflict:
+    """A log left out of an archive because an earlier log (by path) has its mission id."""
+
+    mission_id: str
+    first: Path
+    second: Path
+
+    def __str__(self) -> str:
+        return f"mission id {self.mission_id} given to both {self.first} and {self.second}: {self.second} skipped"
+
+
+@dataclass(frozen=True)
+class ArchiveScan:
+    """The logs of an archive, and the logs left out because another log has their mission id.
+
+    Attributes
+    ----------
+    entries
+        One log per mission id, sorted by path.
+    conflicts
+        The logs left out; each reads ``mission id <id> given to both <first> and <second>: <second> skipped``.
+    """
+
+    entries: tuple[LogEntry, ...]
+    conflicts: tuple[LogConflict, ...]
+
+
+def scan_archive(root: str | Path, *, vehicle: str | None = None) -> ArchiveScan:
+    """Find every ``.nc4`` and ``.csv`` log under ``root`` (MBARI layout or a flat folder); a log whose
+    mission id an earlier log (by path) already has is left out and reported, and the others go on.
 
     Parameters
     ----------
@@ -260,20 +307,16 @@ def discover_logs(root: str | Path, *, vehicle: str | None = None) -> list[LogEn
     vehicle
         Vehicle for logs whose path and attributes name none.
 
-    Returns
-    -------
-    list of LogEntry
-        Sorted by path. The fault catalogue and hidden (temporary) files are not logs.
-
     Raises
     ------
     ArchiveError
-        If ``root`` is not a folder or two logs would get the same mission id.
+        If ``root`` is not a folder.
     """
     root = Path(root)
     if not root.is_dir():
         raise ArchiveError(root, "archive folder not found")
     entries: list[LogEntry] = []
+    conflicts: list[LogConflict] = []
     owners: dict[str, Path] = {}
     for path in sorted(root.rglob("*")):
         if (
@@ -285,13 +328,30 @@ def discover_logs(root: str | Path, *, vehicle: str | None = None) -> list[LogEn
             continue
         identity = mission_identity(path, _vehicle_attribute(path), vehicle)
         if identity.mission_id in owners:
-            raise ArchiveError(
-                root,
-                f"mission id {identity.mission_id} given to both {owners[identity.mission_id]} and {path}",
-            )
+            conflicts.append(LogConflict(identity.mission_id, owners[identity.mission_id], path))
+            continue
         owners[identity.mission_id] = path
         entries.append(LogEntry(path, identity.mission_id, identity.vehicle, syslog_for(path)))
-    return entries
+    return ArchiveScan(tuple(entries), tuple(conflicts))
+
+
+def discover_logs(root: str | Path, *, vehicle: str | None = None) -> list[LogEntry]:
+    """Every log of an archive (`scan_archive`), refusing an archive where two logs share a mission id.
+
+    Returns
+    -------
+    list of LogEntry
+        Sorted by path. The fault catalogue and hidden (temporary) files are not logs.
+
+    Raises
+    ------
+    ArchiveError
+        If ``root`` is not a folder or two logs would get the same mission id.
+    """
+    scan = scan_archive(root, vehicle=vehicle)
+    if scan.conflicts:
+        raise ArchiveError(root, str(scan.conflicts[0]))
+    return list(scan.entries)
 
 
 def find_fault_catalogue(root: str | Path) -> Path | None:

@@ -21,7 +21,7 @@ from pipeline.archive.grid import (
     check_grid_settings,
 )
 from pipeline.archive.raw_log import RawLog
-from pipeline.archive.store import write_tables
+from pipeline.archive.store import stored_metadata, table_paths, write_tables
 from pipeline.errors import ArchiveError
 
 _CSV_SIGNATURE = ",".join(HEADER_START).encode()
@@ -72,10 +72,15 @@ def read_log(path: str | Path, *, vehicle: str | None = None, sha256: str | None
         :func:`~pipeline.archive.csv_log.read_csv_log`).
     """
     path = Path(path)
+    if path.is_dir():
+        raise ArchiveError(path, "is a folder, not a log file")
     if not path.is_file():
         raise ArchiveError(path, "file not found")
-    with path.open("rb") as handle:
-        head = handle.read(len(_CSV_SIGNATURE))
+    try:
+        with path.open("rb") as handle:
+            head = handle.read(len(_CSV_SIGNATURE))
+    except OSError as error:
+        raise ArchiveError(path, f"cannot read: {error.strerror or error}") from None
     if not head:
         raise ArchiveError(path, "empty file")
     if is_netcdf(head):
@@ -87,6 +92,37 @@ def read_log(path: str | Path, *, vehicle: str | None = None, sha256: str | None
         "not an LRAUV NetCDF4 or unserialize CSV log"
         f" ({path.suffix or 'no suffix'} file starting {head!r})",
     )
+
+
+def refuse_second_source(path: Path, sha256: str, mission_id: str, out_dir: Path) -> None:
+    """Refuse to overwrite tables of ``mission_id`` in ``out_dir`` that another log produced.
+
+    The stored tables record their source's path and checksum: the same file (or the same content moved)
+    may replace them, another file with the same mission id may not.
+
+    Raises
+    ------
+    ArchiveError
+        Naming both logs.
+    """
+    existing = stored_metadata(table_paths(out_dir, mission_id)[0])
+    source = (existing or {}).get("source", {})
+    if not source or source.get("sha256") == sha256 or Path(source["path"]).resolve() == path.resolve():
+        return
+    raise ArchiveError(path, f"mission id {mission_id} already ingested into {out_dir} from {source['path']}: "
+                             "a second source for the same mission is refused")
+
+
+def check_out_dir(out_dir: Path) -> None:
+    """Refuse an output folder that exists as something else than a folder.
+
+    Raises
+    ------
+    ArchiveError
+        Naming the path.
+    """
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ArchiveError(out_dir, "output folder exists and is not a folder")
 
 
 def _ingest_one(
@@ -107,6 +143,7 @@ def _ingest_one(
         mission_id = raw.mission.mission_id
         if mission_id in produced:
             raise ArchiveError(path, f"mission id {mission_id} already produced from {produced[mission_id]}")
+        refuse_second_source(path, raw.provenance["sha256"], mission_id, out_dir)
         syslog = syslog_for(path)
         tables = build_tables(
             raw,
@@ -164,16 +201,19 @@ def ingest_logs(
     Returns
     -------
     list of IngestOutcome
-        One per path, in order. A later log with an already produced mission id fails.
+        One per path, in order. A later log with an already produced mission id fails, as does a log whose
+        mission's tables in ``out_dir`` came from another log (`refuse_second_source`).
 
     Raises
     ------
     ArchiveError
-        If the fault catalogue is unreadable (it would mislabel every mission).
+        If the fault catalogue is unreadable (it would mislabel every mission), or ``out_dir`` exists and
+        is not a folder.
     ValueError
         If ``grid_s`` or ``max_gap_s`` is not positive.
     """
     check_grid_settings(grid_s, max_gap_s)
+    check_out_dir(Path(out_dir))
     faults = load_fault_catalogue(faults_csv) if faults_csv is not None else []
     produced: dict[str, Path] = {}
     return [

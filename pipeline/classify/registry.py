@@ -6,10 +6,18 @@ version takes the ``@champion`` alias only if its leave-one-mission-out AUC is n
 re-scored leave-one-mission-out on the new training set, so both AUCs are out-of-fold AUCs of the same
 missions (`rescore_auc`). Otherwise the version is tagged ``challenger``. The decision
 and both AUCs are logged on the run and on the model version.
+
+Promotion is one compare-and-set (`promotion_lock`): under an exclusive lock beside the SQLite store, the
+alias is read again; when another run moved it since this run read it, the new champion is re-scored and
+the decision taken against it, so two concurrent refits never both claim the champion. A version that
+would have won against the champion it started from but lost against the one another run promoted meanwhile
+says so: ``challenger: lost the race to version N``.
 """
 from __future__ import annotations
 
 import dataclasses
+import fcntl
+import hashlib
 import json
 import tempfile
 from contextlib import contextmanager
@@ -41,13 +49,20 @@ class ClassifierRun:
     champion_version_before: str | None
     run_url_path: str
     model_uri: str
+    lost_race_to: str | None = None
+
+    def role_text(self) -> str:
+        """``(champion)``, ``(challenger)`` or ``(challenger: lost the race to version N)``."""
+        if self.champion:
+            return "(champion)"
+        return f"(challenger: lost the race to version {self.lost_race_to})" if self.lost_race_to else "(challenger)"
 
     def as_json(self) -> dict[str, Any]:
         return {"run_id": self.run_id, "experiment_id": self.experiment_id, "model_name": self.model_name,
                 "version": self.version, "champion": self.champion, "auc": self.auc,
                 "champion_auc_before": self.champion_auc_before,
                 "champion_version_before": self.champion_version_before, "run_url_path": self.run_url_path,
-                "model_uri": self.model_uri}
+                "model_uri": self.model_uri, "lost_race_to": self.lost_race_to}
 
 
 @contextmanager
@@ -65,6 +80,39 @@ def tracking(uri: str) -> Iterator[None]:
     finally:
         mlflow.set_tracking_uri(before_tracking)
         mlflow.set_registry_uri(before_registry)
+
+
+@contextmanager
+def promotion_lock(tracking_uri: str) -> Iterator[None]:
+    """An exclusive lock on the registry's promotions: ``<store>.promotion.lock`` beside a SQLite store, else a
+    file in the temporary folder named after the URI (then it serialises the promotions of one host only)."""
+    if tracking_uri.startswith("sqlite:///"):
+        path = Path(tracking_uri[len("sqlite:///"):] + ".promotion.lock")
+    else:
+        path = Path(tempfile.gettempdir()) / f"lrauv-fdd-{hashlib.sha256(tracking_uri.encode()).hexdigest()[:16]}.lock"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _champion(client: Any, name: str, alias: str, training: pd.DataFrame | None,
+              settings: ClassifierSettings) -> tuple[str | None, float | None]:
+    """The version holding ``alias`` and its AUC re-scored on ``training`` (`rescore_auc`); Nones without one."""
+    import mlflow
+    from mlflow.exceptions import MlflowException
+
+    try:
+        current = client.get_model_version_by_alias(name, alias)
+    except MlflowException:
+        return None, None  # no registered model or no champion yet
+    if training is None:
+        return str(current.version), None
+    return str(current.version), rescore_auc(mlflow.statsmodels.load_model(f"models:/{name}/{current.version}"),
+                                             training, settings)
 
 
 def load_model(model_uri: str, tracking_uri: str) -> Any:
@@ -142,7 +190,6 @@ def log_classifier(fit: ClassifierFit, evaluation: ClassifierEvaluation, *, trac
     """
     import mlflow
     from mlflow import MlflowClient
-    from mlflow.exceptions import MlflowException
 
     if fit.indicator_set != evaluation.indicator_set:
         raise ClassifyError("log_classifier", f"fit of {fit.indicator_set!r} but evaluation of {evaluation.indicator_set!r}")
@@ -157,15 +204,7 @@ def log_classifier(fit: ClassifierFit, evaluation: ClassifierEvaluation, *, trac
                                   bins=int(settings.evaluation.sigmoid_bins)) if training is not None else None
     with tracking(tracking_uri):
         client = MlflowClient(tracking_uri=tracking_uri, registry_uri=tracking_uri)
-        champion_before, champion_auc = None, None
-        try:
-            current = client.get_model_version_by_alias(name, alias)
-            champion_before = str(current.version)
-            if training is not None:
-                champion_auc = rescore_auc(mlflow.statsmodels.load_model(f"models:/{name}@{alias}"), training,
-                                           settings)
-        except MlflowException:
-            pass  # no registered model or no champion yet
+        champion_before, champion_auc = _champion(client, name, alias, training, settings)
         if client.get_experiment_by_name(experiment) is None:
             client.create_experiment(experiment, artifact_location=artifact_location(tracking_uri))
         exp = mlflow.set_experiment(experiment)
@@ -189,22 +228,41 @@ def log_classifier(fit: ClassifierFit, evaluation: ClassifierEvaluation, *, trac
             info = mlflow.statsmodels.log_model(fit.results, name="model", registered_model_name=name,
                                                 remove_data=True)
             version = str(info.registered_model_version)
-            promote = champion_before is None or (
-                champion_auc is not None and evaluation.auc >= champion_auc - float(cfg.auc_tolerance))
-            decision = "champion" if promote else str(cfg.challenger_tag)
-            mlflow.set_tags({"promotion": decision, "champion_version_before": champion_before or "none"})
-            if champion_auc is not None:
-                mlflow.log_metric("champion_auc_before", champion_auc)
-            mlflow.log_metric("promoted", 1.0 if promote else 0.0)
+        tolerance = float(cfg.auc_tolerance)
+        lost_race_to = None
+        with promotion_lock(tracking_uri):  # compare-and-set: decide against the champion as it is now
+            champion_now, auc_now = _champion(client, name, alias, None, settings)
+            if champion_now != champion_before:  # another run promoted since this one read the champion
+                would_have_won = _wins(evaluation.auc, champion_before, champion_auc, tolerance)
+                champion_now, auc_now = _champion(client, name, alias, training, settings)
+                promote = _wins(evaluation.auc, champion_now, auc_now, tolerance)
+                lost_race_to = champion_now if would_have_won and not promote else None
+                champion_before, champion_auc = champion_now, auc_now
+            else:
+                promote = _wins(evaluation.auc, champion_before, champion_auc, tolerance)
+            if promote:
+                client.set_registered_model_alias(name, alias, version)
+        decision = "champion" if promote else str(cfg.challenger_tag)
+        client.set_tag(run.info.run_id, "promotion", decision)
+        client.set_tag(run.info.run_id, "champion_version_before", champion_before or "none")
+        if lost_race_to is not None:
+            client.set_tag(run.info.run_id, "lost_race_to", lost_race_to)
+        if champion_auc is not None:
+            client.log_metric(run.info.run_id, "champion_auc_before", champion_auc)
+        client.log_metric(run.info.run_id, "promoted", 1.0 if promote else 0.0)
         client.set_model_version_tag(name, version, "lomo_auc", f"{evaluation.auc:.6f}")
         client.set_model_version_tag(name, version, "role", decision)
         client.set_model_version_tag(name, version, "champion_auc_before",
                                      "none" if champion_auc is None else f"{champion_auc:.6f}")
-        if promote:
-            client.set_registered_model_alias(name, alias, version)
     return ClassifierRun(run.info.run_id, exp.experiment_id, name, version, promote, evaluation.auc, champion_auc,
                          champion_before, f"#/experiments/{exp.experiment_id}/runs/{run.info.run_id}",
-                         f"models:/{name}/{version}")
+                         f"models:/{name}/{version}", lost_race_to)
+
+
+def _wins(auc: float, champion: str | None, champion_auc: float | None, tolerance: float) -> bool:
+    """Whether a version of LOMO ``auc`` takes the alias from ``champion`` (re-scored ``champion_auc``):
+    always without a champion, never when the champion could not be re-scored on the same samples."""
+    return champion is None or (champion_auc is not None and auc >= champion_auc - tolerance)
 
 
 def artifact_location(tracking_uri: str) -> str | None:
