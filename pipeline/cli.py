@@ -190,7 +190,7 @@ def _cmd_score(args: argparse.Namespace) -> int:
     from pipeline.runner import score_log
 
     frame = score_log(args.log, args.model, vehicle=args.vehicle, calibration=args.calibration,
-                      tracking_uri=args.tracking_uri)
+                      tracking_uri=args.tracking_uri, trust_local_model=args.trust_local_model)
     usable = frame["usable"]
     print(f"{args.log}: {int(usable.sum())} usable samples, fault probability max "
           f"{frame['fault_probability'].max():.3f}, above 0.5 for {int((frame['fault_probability'] >= 0.5).sum())}")
@@ -268,6 +268,8 @@ def build_parser() -> argparse.ArgumentParser:
     score.add_argument("log", type=Path, metavar="LOG")
     score.add_argument("--model", required=True, help="model URI, e.g. models:/lrauv-fault-simulated@champion")
     score.add_argument("--out", type=Path, help="write time, fault_probability, usable to this CSV")
+    score.add_argument("--trust-local-model", action="store_true",
+                       help="also load --model from a local path (unpickling runs whatever code it holds)")
     score.add_argument("--calibration", type=Path, help="the log's calibration YAML (default: calibrate the log)")
     score.add_argument("--vehicle", type=Path, help="vehicle YAML (default: the log's vehicle, else Tethys)")
     score.add_argument("--tracking-uri", help="MLflow store (default configs/classifiers.yaml, or "

@@ -302,7 +302,7 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
 
 def score_log(log_path: str | Path, model_uri: str, *, vehicle: str | Path | None = None,
               calibration: str | Path | None = None, tracking_uri: str | None = None,
-              settings: ClassifierSettings | None = None) -> pd.DataFrame:
+              settings: ClassifierSettings | None = None, trust_local_model: bool = False) -> pd.DataFrame:
     """Fault probability over time of one log under a logged or registered classifier.
 
     Parameters
@@ -318,6 +318,8 @@ def score_log(log_path: str | Path, model_uri: str, *, vehicle: str | Path | Non
         catalogue to leave faults out).
     tracking_uri : str, optional
         Store holding the model (default `ClassifierSettings.tracking_uri`).
+    trust_local_model : bool
+        Load ``model_uri`` also when it is a local path (`load_model`: unpickling can run code).
 
     Returns
     -------
@@ -325,7 +327,7 @@ def score_log(log_path: str | Path, model_uri: str, *, vehicle: str | Path | Non
         ``time`` [s since 1970], ``fault_probability`` (NaN where the sample is not usable), ``usable``.
     """
     settings = settings or load_classifier_settings()
-    results = load_model(model_uri, tracking_uri or settings.tracking_uri())
+    results = load_model(model_uri, tracking_uri or settings.tracking_uri(), trust_local=trust_local_model)
     log = identify_log(log_entry(log_path))
     mission_vehicle_ = mission_vehicle(log.vehicle, vehicle)
     tables = build_tables(read_log(log.path, sha256=log.sha256), faults=[],

@@ -29,6 +29,8 @@ def read_yaml_mapping(path: str | Path) -> dict[str, Any]:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ConfigError(path, f"cannot read file ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise ConfigError(path, "not a text (UTF-8) YAML file") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:

@@ -115,10 +115,28 @@ def _champion(client: Any, name: str, alias: str, training: pd.DataFrame | None,
                                              training, settings)
 
 
-def load_model(model_uri: str, tracking_uri: str) -> Any:
-    """The statsmodels results of a logged or registered model (e.g. ``models:/lrauv-fault-simulated@champion``)."""
+REGISTRY_SCHEMES = ("models:/", "runs:/")
+"""Model URIs resolved through the tracking store; anything else is a local path or another store's URL."""
+
+
+def load_model(model_uri: str, tracking_uri: str, *, trust_local: bool = False) -> Any:
+    """The statsmodels results of a logged or registered model (e.g. ``models:/lrauv-fault-simulated@champion``).
+
+    Loading a model unpickles it, which can run any code: only registry URIs (:data:`REGISTRY_SCHEMES`) are
+    loaded unless ``trust_local`` says the caller trusts a local path.
+
+    Raises
+    ------
+    ClassifyError
+        If the URI is not a registry URI and ``trust_local`` is false, or the model cannot be loaded.
+    """
     import mlflow
     from mlflow.exceptions import MlflowException
+
+    if not model_uri.startswith(REGISTRY_SCHEMES) and not trust_local:
+        raise ClassifyError(model_uri, "not a registry URI (models:/... or runs:/...): loading a local model "
+                                       "unpickles it, which can run any code; pass --trust-local-model if you "
+                                       "trust it")
 
     with tracking(tracking_uri):
         try:

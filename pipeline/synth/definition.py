@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.archive.units import parse_utc
+from pipeline.archive.ingest import check_out_dir
 from pipeline.errors import ConfigError
 from pipeline.package import config_path
 from pipeline.synth.faults import FAULT_KINDS, EffectsRequest, FaultRequest
@@ -171,9 +172,15 @@ def synthesise_archive(definition_path: str | Path, out_root: str | Path, *,
     -------
     list of SynthesisedMission
         In definition order.
+
+    Raises
+    ------
+    ArchiveError
+        If ``out_root`` exists and is not a folder.
     """
     definition = load_archive_definition(definition_path)
     root = Path(out_root)
+    check_out_dir(root)
     write_fault_catalogue(root, [])
     archive_seed = definition.seed if seed is None else int(seed)
     streams = np.random.SeedSequence(archive_seed).spawn(len(definition.missions))
