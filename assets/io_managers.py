@@ -19,9 +19,11 @@ import dagster as dg
 import pandas as pd
 from upath import UPath
 
-from pipeline.archive import LogIdentity, read_frame, write_frame
+from pipeline.archive import LogIdentity, check_mission_id, read_frame, write_frame
+from pipeline.archive.discover import MISSION_ID
 from pipeline.atomic import atomic_path
 from pipeline.calibration import Calibration
+from pipeline.errors import ArchiveError
 
 LOCAL_PROTOCOLS = ("", "file", "local")
 FORMATS = {"parquet": ".parquet", "json": ".json"}
@@ -71,6 +73,10 @@ class MissionStore(dg.UPathIOManager):
         asset_dir = self._base_path.joinpath(*context.asset_key.path)
         loaded = {}
         for key in context.asset_partition_keys:
+            if not MISSION_ID.fullmatch(key):
+                context.log.warning(f"{context.asset_key.to_user_string()}: partition {key!r} is not a mission id: "
+                                    "left out")
+                continue
             path = self.get_path_for_partition(context, asset_dir, key)
             path = path.with_name(path.name + self.extension)
             try:
@@ -80,6 +86,22 @@ class MissionStore(dg.UPathIOManager):
                     raise
                 context.log.info(f"{context.asset_key.to_user_string()} of {key} not materialised yet: skipped")
         return loaded
+
+    def get_path_for_partition(self, context: dg.InputContext | dg.OutputContext, path: UPath,
+                               partition: str) -> UPath:
+        """``<asset dir>/<mission>``, only for a mission id (`pipeline.archive.check_mission_id`) and only under
+        the store's root: a partition key such as ``../../x/evil`` or ``/etc/x`` never becomes a path.
+
+        Raises
+        ------
+        ArchiveError
+            Naming the key.
+        """
+        target = super().get_path_for_partition(context, path, check_mission_id(partition))
+        if target.protocol in LOCAL_PROTOCOLS and not Path(target.path).resolve().is_relative_to(
+                Path(self._base_path.path).resolve()):
+            raise ArchiveError(repr(partition), f"resolves outside the store {self._base_path}")
+        return target
 
     def get_metadata(self, context: dg.OutputContext, obj: Any) -> dict[str, Any]:
         if isinstance(obj, pd.DataFrame):

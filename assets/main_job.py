@@ -16,9 +16,11 @@ the missions that succeeded.
 from __future__ import annotations
 
 import argparse
+import ctypes
 import multiprocessing
 import os
 import shutil
+import signal
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -27,6 +29,7 @@ from typing import Sequence
 
 import dagster as dg
 
+from assets.run_health import fail_dead_runs
 from assets.settings import DagsterSettings, load_dagster_settings
 from pipeline.errors import LrauvFddError
 
@@ -118,9 +121,29 @@ def run_job(job: str, partition: str | None = None) -> tuple[str, bool, str, flo
     return partition or job, result.success, problem, time.perf_counter() - started
 
 
+PR_SET_PDEATHSIG = 1
+"""prctl(2) option: the signal the kernel sends a process when its parent dies (Linux)."""
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """Pool worker initializer: the worker, and the step processes of its run, end when the main job dies.
+
+    The worker leads a process group of its own (its run's step processes are spawned into it); the kernel
+    sends it SIGTERM when its parent dies (``PR_SET_PDEATHSIG``, Linux), and it then kills its whole group, so
+    killing only the main job (even with SIGKILL) leaves no orphan step process.
+    """
+    os.setpgrp()
+    signal.signal(signal.SIGTERM, lambda *_: os.killpg(0, signal.SIGKILL))
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != parent_pid:  # the parent died before the request took effect
+        os.killpg(0, signal.SIGKILL)
+
+
 def _pool(workers: int) -> ProcessPoolExecutor:
     # each run in a process of its own: concurrent runs from threads of one process deadlock in the executor
-    return ProcessPoolExecutor(max_workers=max(1, workers), mp_context=multiprocessing.get_context("spawn"))
+    return ProcessPoolExecutor(max_workers=max(1, workers), mp_context=multiprocessing.get_context("spawn"),
+                               initializer=die_with_parent, initargs=(os.getpid(),))
 
 
 def materialise(missions: Sequence[str], workers: int) -> list[str]:
@@ -208,6 +231,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"DAGSTER_HOME: {home}", flush=True)
         ensure_archive(settings)
         with dg.DagsterInstance.get() as instance:
+            for run_id in fail_dead_runs(instance):  # no daemon here: the runs of a killed main job
+                print(f"run {run_id}: its worker is gone (killed?): marked failed, its pool slots freed", flush=True)
             missions = register_missions(instance, settings)
             from assets.schedules import unmaterialised_missions
 

@@ -6,12 +6,13 @@ so the UI shows where it came from and the run reads it from its own environment
 """
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import dagster as dg
 
 from assets.settings import LAYOUTS
-from pipeline.archive import LogEntry, discover_logs, find_fault_catalogue, find_log, load_fault_catalogue
+from pipeline.archive import ArchiveScan, LogEntry, find_fault_catalogue, find_log, load_fault_catalogue, scan_archive
 from pipeline.archive.discover import FaultInterval
 from pipeline.errors import ConfigError
 from pipeline.vehicle.config import VehicleConfig, load_vehicle_config, vehicle_for
@@ -31,13 +32,19 @@ class ArchiveResource(dg.ConfigurableResource):
             raise ConfigError("ArchiveResource.layout", f"{self.layout!r} is not one of {LAYOUTS}")
         return self.layout
 
-    def logs(self) -> list[LogEntry]:
-        """Every log of the archive (`pipeline.archive.discover_logs`); a missing root is an ArchiveError."""
-        entries = discover_logs(self.root_path())
+    def scan(self) -> ArchiveScan:
+        """Every log of the archive and the logs left out for sharing a mission id (`pipeline.archive.scan_archive`);
+        a missing root is an ArchiveError."""
+        scan = scan_archive(self.root_path())
         if self.layout_name() == "flat":
-            return entries
+            return scan
         # MBARI layout: a log outside <vehicle>/missionlogs/... is not part of the archive
-        return [e for e in entries if "missionlogs" in e.path.relative_to(self.root_path()).parts]
+        inside = [e for e in scan.entries if "missionlogs" in e.path.relative_to(self.root_path()).parts]
+        return dataclasses.replace(scan, entries=tuple(inside))
+
+    def logs(self) -> list[LogEntry]:
+        """The logs of `scan`."""
+        return list(self.scan().entries)
 
     def log(self, mission_id: str) -> LogEntry:
         """The log of one mission, found from its id (`pipeline.archive.find_log`, no walk of the archive);

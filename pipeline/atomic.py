@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Iterator
 
 
-def _alive(pid: int) -> bool:
+def process_alive(pid: int) -> bool:
     """Whether a process with this id exists on this host."""
     try:
         os.kill(pid, 0)
@@ -36,7 +36,7 @@ def remove_stale_temporaries(target: str | Path) -> list[Path]:
     removed = []
     for candidate in target.parent.glob(f".{target.name}.*.tmp"):
         owner = candidate.name[len(target.name) + 2:].split(".", 1)[0]
-        if owner.isdigit() and (int(owner) == os.getpid() or _alive(int(owner))):
+        if owner.isdigit() and (int(owner) == os.getpid() or process_alive(int(owner))):
             continue
         candidate.unlink(missing_ok=True)
         removed.append(candidate)

@@ -18,8 +18,18 @@ concurrency:
     default_limit: 2                 # the calibration step runs in pool "calibration": at most two at once,
                                      # whatever the number of runs (calibration is the CPU-heavy step)
 
-run_monitoring:
-  enabled: true
+run_launcher:                        # the default launcher, plus a health check of its run workers (their pids),
+  module: assets.run_health          # so that run monitoring fails a run whose worker was killed (kill -9, OOM)
+  class: LocalRunLauncher
+
+run_monitoring:                      # done by the daemon (`dagster dev` starts it); the main job, which runs
+  enabled: true                      # without one, fails dead runs itself (assets/run_health.py)
+  start_timeout_seconds: 180         # a run still STARTING after 3 min (its worker never came up) is failed
+  cancel_timeout_seconds: 180        # a run still CANCELING after 3 min is marked canceled
+  max_resume_run_attempts: 0         # the default launcher cannot resume a run: a dead worker fails its run
+  poll_interval_seconds: 30
+  free_slots_after_run_end_seconds: 30  # pool slots still held by a failed or killed run are freed 30 s after
+                                        # it ended, so later calibration steps are not blocked for ever
 
 telemetry:
   enabled: false
