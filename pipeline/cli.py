@@ -163,10 +163,12 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
     from pipeline.atomic import atomic_path
     from pipeline.classify.registry import ClassifierRun
+    from pipeline.classify.settings import load_classifier_settings
     from pipeline.runner import evaluate_archive
 
+    settings = load_classifier_settings(args.classifiers) if args.classifiers else None
     result = evaluate_archive(args.archive, faults=args.faults, data_dir=args.data, vehicle=args.vehicle,
-                              tracking_uri=args.tracking_uri)
+                              tracking_uri=args.tracking_uri, settings=settings)
     for name, summary in result["classifiers"].items():
         if "error" in summary:
             print(f"{name}: error: {summary['error']}")
@@ -262,6 +264,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--vehicle", type=Path, help="default vehicle YAML (default configs/vehicles/tethys.yaml)")
     evaluate.add_argument("--tracking-uri", help="MLflow store (default configs/classifiers.yaml, or "
                                                  "$LRAUV_FDD_MLFLOW_URI)")
+    evaluate.add_argument("--classifiers", type=Path, help="classifier settings YAML (default configs/classifiers.yaml)")
     evaluate.set_defaults(handler=_cmd_evaluate)
 
     score = commands.add_parser("score", help="fault probability over time of one log under a registered classifier")
