@@ -220,9 +220,11 @@ def find_log(root: str | Path, mission_id: str, *, mbari_layout: bool) -> LogEnt
     Raises
     ------
     ArchiveError
-        If the archive holds no log of that mission.
+        If ``mission_id`` is not a mission id (`check_mission_id`: no path may be made of it) or the archive
+        holds no log of that mission.
     """
     root = Path(root)
+    check_mission_id(mission_id)
     for cut in range(1, len(mission_id)):
         if mission_id[cut] != "_":
             continue

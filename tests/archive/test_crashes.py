@@ -130,9 +130,11 @@ def test_two_logs_with_one_id_skip_the_second_and_the_others_go_on(tmp_path, wri
 
 
 @pytest.mark.parametrize("key", ["../../../x/evil", "/etc/passwd", "a/b", "tethys_a.b", "nounderscore", ""])
-def test_mission_ids_are_one_pattern(key):
+def test_mission_ids_are_one_pattern(key, tmp_path):
     with pytest.raises(ArchiveError, match="not a mission id"):
         check_mission_id(key)
+    with pytest.raises(ArchiveError, match="not a mission id"):
+        find_log(tmp_path, key, mbari_layout=True)  # what the raw_log asset looks a partition up with
 
 
 def test_a_mission_id_is_accepted():

@@ -24,14 +24,17 @@ from pipeline.errors import ArchiveError
 
 HERE = Path(__file__).parent
 PROJECT = HERE.parents[1]
-DEADLINE_S = 90.0
+DEADLINE_S = 300.0  # generous: a loaded machine takes long to import dagster
 
 
-def wait_for(condition, what: str) -> None:
-    """Wait until ``condition()`` holds (a guard against hanging for ever, not a timing assertion)."""
+def wait_for(condition, what: str, processes: tuple[subprocess.Popen, ...] = ()) -> None:
+    """Wait until ``condition()`` holds (a guard against hanging for ever, not a timing assertion); a process
+    that ends meanwhile fails the test with its stderr."""
     deadline = time.monotonic() + DEADLINE_S
     while not condition():
         assert time.monotonic() < deadline, f"still waiting for {what}"
+        ended = [p for p in processes if p.poll() is not None]
+        assert not ended, [p.stderr.read() for p in ended if p.stderr]
         time.sleep(0.2)
 
 
@@ -41,6 +44,8 @@ def home(tmp_path, monkeypatch) -> Path:
     home.mkdir()
     shutil.copyfile(PROJECT / "configs" / "dagster" / "dagster.yaml", home / "dagster.yaml")
     monkeypatch.setenv("DAGSTER_HOME", str(home))
+    with dg.DagsterInstance.get() as instance:  # create the storage once: two processes would race to migrate it
+        instance.get_runs(limit=1)
     return home
 
 
@@ -51,8 +56,10 @@ def slot_run(mode: str, ready: Path, home: Path) -> subprocess.Popen:
 
 
 def test_killed_runs_free_their_pool_slots_and_the_next_run_completes(home, tmp_path):
-    holders = [slot_run("hold", tmp_path / f"ready{i}", home) for i in range(2)]
-    wait_for(lambda: all((tmp_path / f"ready{i}").exists() for i in range(2)), "both runs to hold a slot")
+    holders = []
+    for i in range(2):  # one after the other: two first claims at once race in SQLite's slot table
+        holders.append(slot_run("hold", tmp_path / f"ready{i}", home))
+        wait_for((tmp_path / f"ready{i}").exists, f"run {i} to hold a slot", tuple(holders))
     with dg.DagsterInstance.get() as instance:
         assert len(instance.event_log_storage.get_concurrency_info("calibration").claimed_slots) == 2  # the limit
         instance.report_runless_asset_event(dg.AssetMaterialization("residuals", partition="tethys_x"))
