@@ -12,15 +12,9 @@ from pipeline.archive.ranges import load_physical_ranges, variable_range
 from pipeline.errors import ArchiveError
 from pipeline.vehicle.config import shipped_vehicle
 
-START = 1_378_995_303.0
-PITCH = "platform_pitch_angle"
-ELEVATOR = "ElevatorServo/platform_elevator_angle"
+from test_bad_input import ELEVATOR, PITCH, START, series  # the same real-log helpers
+
 N = 150
-
-
-def series(values, *, units="radian", time=None):
-    values = np.asarray(values, dtype=float)
-    return (START + 0.4 * np.arange(values.size) if time is None else time, values, units)
 
 
 def refused(path) -> str:
