@@ -53,6 +53,9 @@ run_monitoring:
   enabled: true
   max_resume_run_attempts: 0          # a lost pod fails the run; the sensor/schedule/backfill retries it
   poll_interval_seconds: 60
+  start_timeout_seconds: 600          # a pod that never starts (no node, image pull) fails its run
+  cancel_timeout_seconds: 300
+  free_slots_after_run_end_seconds: 60  # pool slots held by a failed or killed run are freed
 
 run_retries:
   enabled: true
