@@ -54,6 +54,7 @@ class PhysicalRanges:
 
 
 def default_ranges_path() -> Path:
+    """The shipped ``configs/physical_ranges.yaml``."""
     return config_path("physical_ranges.yaml")
 
 
