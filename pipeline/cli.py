@@ -5,6 +5,7 @@ Every stage's error (`pipeline.errors.LrauvFddError`) is printed as one line on 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import Sequence
@@ -126,9 +127,15 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
             failed += 1
             continue
         summary = diagnosis.as_json()
+        held = summary["heldout"]
+        rmse = (held["pitch_rmse_deg_before"], held["pitch_rmse_deg_after"])
+        if not all(math.isfinite(value) for value in rmse):  # a NaN RMSE is never a result
+            print(f"lrauv-fdd: error: {path}: held-out pitch RMSE is not finite ({rmse[0]} -> {rmse[1]} deg): "
+                  "the simulation or the log holds non-finite values", file=sys.stderr)
+            failed += 1
+            continue
         results.append(summary)
         named = ", ".join(f"{c['name']} {c['estimate']:.3g} {c['unit']}" for c in summary["causes"]) or "nothing beyond noise"
-        held = summary["heldout"]
         print(f"{summary['mission']}: {summary['windows_used']} windows; causes: {named}; held-out pitch RMSE "
               f"{held['pitch_rmse_deg_before']:.2f} -> {held['pitch_rmse_deg_after']:.2f} deg")
         if args.report:
@@ -155,10 +162,13 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     import json
 
     from pipeline.atomic import atomic_path
+    from pipeline.classify.registry import ClassifierRun
+    from pipeline.classify.settings import load_classifier_settings
     from pipeline.runner import evaluate_archive
 
+    settings = load_classifier_settings(args.classifiers) if args.classifiers else None
     result = evaluate_archive(args.archive, faults=args.faults, data_dir=args.data, vehicle=args.vehicle,
-                              tracking_uri=args.tracking_uri)
+                              tracking_uri=args.tracking_uri, settings=settings)
     for name, summary in result["classifiers"].items():
         if "error" in summary:
             print(f"{name}: error: {summary['error']}")
@@ -166,7 +176,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         kinds = ", ".join(f"{k} {v:.3f}" for k, v in summary["per_kind_auc"].items())
         print(f"{name}: LOMO AUC {summary['auc']:.4f}; TPR {summary['tpr']:.3f} at FPR {summary['fpr']:.4f} "
               f"(p >= {summary['threshold']:.3g}); per kind: {kinds}; version {summary['run']['version']}"
-              f"{' (champion)' if summary['run']['champion'] else ' (challenger)'}")
+              f" {ClassifierRun(**summary['run']).role_text()}")
     for failure in result["failed"]:
         print(f"lrauv-fdd: error: {failure['mission']} ({failure['stage']}): {failure['error']}", file=sys.stderr)
     print(f"evaluated {result['missions']} missions, {len(result['failed'])} failed; see the runs with: "
@@ -174,14 +184,15 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     if args.json:
         with atomic_path(args.json) as tmp:
             tmp.write_text(json.dumps(result, indent=1, default=float))
-    return 2 if result["failed"] else 0
+    classifier_failed = any("error" in summary for summary in result["classifiers"].values())
+    return 2 if result["failed"] or classifier_failed else 0
 
 
 def _cmd_score(args: argparse.Namespace) -> int:
     from pipeline.runner import score_log
 
     frame = score_log(args.log, args.model, vehicle=args.vehicle, calibration=args.calibration,
-                      tracking_uri=args.tracking_uri)
+                      tracking_uri=args.tracking_uri, trust_local_model=args.trust_local_model)
     usable = frame["usable"]
     print(f"{args.log}: {int(usable.sum())} usable samples, fault probability max "
           f"{frame['fault_probability'].max():.3f}, above 0.5 for {int((frame['fault_probability'] >= 0.5).sum())}")
@@ -253,12 +264,15 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--vehicle", type=Path, help="default vehicle YAML (default configs/vehicles/tethys.yaml)")
     evaluate.add_argument("--tracking-uri", help="MLflow store (default configs/classifiers.yaml, or "
                                                  "$LRAUV_FDD_MLFLOW_URI)")
+    evaluate.add_argument("--classifiers", type=Path, help="classifier settings YAML (default configs/classifiers.yaml)")
     evaluate.set_defaults(handler=_cmd_evaluate)
 
     score = commands.add_parser("score", help="fault probability over time of one log under a registered classifier")
     score.add_argument("log", type=Path, metavar="LOG")
     score.add_argument("--model", required=True, help="model URI, e.g. models:/lrauv-fault-simulated@champion")
     score.add_argument("--out", type=Path, help="write time, fault_probability, usable to this CSV")
+    score.add_argument("--trust-local-model", action="store_true",
+                       help="also load --model from a local path (unpickling runs whatever code it holds)")
     score.add_argument("--calibration", type=Path, help="the log's calibration YAML (default: calibrate the log)")
     score.add_argument("--vehicle", type=Path, help="vehicle YAML (default: the log's vehicle, else Tethys)")
     score.add_argument("--tracking-uri", help="MLflow store (default configs/classifiers.yaml, or "
