@@ -52,7 +52,7 @@ def test_combined_beats_the_empirical_and_the_simulated(second_plant_evaluated):
 
 
 @pytest.mark.xfail(strict=True, reason="issue 12 item 6 not met: on the second plant a loss of elevator lift is "
-                                       "barely seen (per-kind AUC 0.35 combined, 0.59 predicted), because the model "
+                                       "barely seen (per-kind AUC 0.36 combined, 0.59 predicted), because the model "
                                        "already misjudges this plant's elevator effectiveness in normal flight")
 def test_simulated_or_combined_auc_reaches_the_required_095(second_plant_evaluated):
     classifiers = second_plant_evaluated["result"]["classifiers"]
