@@ -3,6 +3,7 @@ compare-and-set, so they never both claim it, and a refit that lost the race say
 from __future__ import annotations
 
 import fcntl
+import importlib.util
 import json
 import os
 import subprocess
@@ -14,10 +15,12 @@ from mlflow import MlflowClient
 
 from pipeline.classify.registry import promotion_lock
 
-sys.path.insert(0, str(Path(__file__).parent))
-from promotion_racer import refit  # noqa: E402
-
 RACER = Path(__file__).with_name("promotion_racer.py")
+# loaded from its path: a test directory on sys.path would shadow the other test folders' conftest modules
+_spec = importlib.util.spec_from_file_location("promotion_racer", RACER)
+_racer = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_racer)
+refit = _racer.refit
 NAME = "lrauv-fault-simulated"
 
 
