@@ -109,8 +109,20 @@ def extensions_from(names: Sequence[str], values: Sequence[float], base: ModelEx
     return ModelExtensions(**{**base.as_dict(), **changes})
 
 
+@dataclass(frozen=True)
+class FreeCoefficient:
+    """A vehicle coefficient (a `VehicleCoefficients` field) fitted beside the extensions: its
+    forward-difference step and bounds, in the coefficient's SI unit."""
+
+    name: str
+    step: float
+    lower: float
+    upper: float
+
+
 class WindowProblem:
-    """Residuals of a set of windows as a function of some named extensions.
+    """Residuals of a set of windows as a function of some named extensions and, optionally, some vehicle
+    coefficients (``coefficients``, appended to ``names`` in the parameter vector).
 
     Residual vector: for every window, after its burn-in, (simulated − observed) pitch over the pitch
     noise, then (simulated − observed) depth rate over the depth-rate noise. Rows of window k are
@@ -124,9 +136,12 @@ class WindowProblem:
     """
 
     def __init__(self, vehicle: VehicleConfig, data: MissionData, starts: np.ndarray, length: int,
-                 names: Sequence[str], settings: CalibrationSettings, base: ModelExtensions = NEUTRAL) -> None:
+                 names: Sequence[str], settings: CalibrationSettings, base: ModelExtensions = NEUTRAL,
+                 coefficients: Sequence[FreeCoefficient] = ()) -> None:
         self.vehicle, self.data, self.settings, self.base = vehicle, data, settings, base
-        self.names = tuple(names)
+        self.extension_names = tuple(names)
+        self.coefficients = tuple(coefficients)
+        self.names = self.extension_names + tuple(c.name for c in self.coefficients)
         self.starts = np.asarray(starts, dtype=np.int64)
         self.length = int(length)
         burn = int(round(settings.windows.burn_in_s / data.controls.dt))
@@ -134,9 +149,14 @@ class WindowProblem:
         index = (self.starts[:, None] + self.scored[None, :])
         self.obs_pitch = data.measured[index, THETA]
         self.obs_depth_rate = data.depth_rate[index]
-        self.steps = np.array([settings.fit.jacobian_step[n] for n in self.names], dtype=float)
-        self.lower = np.array([settings.bound(n)[0] for n in self.names], dtype=float)
-        self.upper = np.array([settings.bound(n)[1] for n in self.names], dtype=float)
+        self.neutral = np.array([getattr(NEUTRAL, n) for n in self.extension_names]
+                                + [getattr(vehicle.coefficients, c.name) for c in self.coefficients], dtype=float)
+        self.steps = np.array([settings.fit.jacobian_step[n] for n in self.extension_names]
+                              + [c.step for c in self.coefficients], dtype=float)
+        self.lower = np.array([settings.bound(n)[0] for n in self.extension_names]
+                              + [c.lower for c in self.coefficients], dtype=float)
+        self.upper = np.array([settings.bound(n)[1] for n in self.extension_names]
+                              + [c.upper for c in self.coefficients], dtype=float)
         per_window = 2 * self.scored.size
         self.rows = [slice(k * per_window, (k + 1) * per_window) for k in range(self.starts.size)]
         self.initial_steps = initial_state_steps(settings)
@@ -150,17 +170,26 @@ class WindowProblem:
     def simulate(self, parameter_sets: np.ndarray, initial_offsets: np.ndarray | None = None) -> np.ndarray:
         """States of every window for each row of ``parameter_sets``: shape (P, windows, length, 12).
 
-        ``initial_offsets`` (P, 12) is added to every window's measured initial state of each set.
+        ``initial_offsets`` (P, 12) is added to every window's measured initial state of each set. The
+        simulator takes one coefficient set per call, so the sets are run in groups of equal coefficients.
         """
-        sets = [extensions_from(self.names, row, self.base) for row in np.atleast_2d(parameter_sets)]
-        p, w = len(sets), self.windows
-        x0 = np.tile(self.data.measured[self.starts], (p, 1))
+        rows = np.atleast_2d(np.asarray(parameter_sets, dtype=float))
+        p, w, k = rows.shape[0], self.windows, len(self.extension_names)
+        x0 = np.tile(self.data.measured[self.starts], (p, 1, 1))
         if initial_offsets is not None:
-            x0 = x0 + np.repeat(initial_offsets, w, axis=0)
-        out = run_segments(self.vehicle, self.data.controls, sets, x0, np.tile(self.starts, p),
-                           np.full(p * w, self.length), np.repeat(np.arange(p), w), measured=self.data.measured,
-                           forced_states=DEFAULT_FORCED_STATES)
-        return out.reshape(p, w, self.length, len(STATE_NAMES))
+            x0 = x0 + initial_offsets[:, None, :]
+        out = np.empty((p, w, self.length, len(STATE_NAMES)))
+        groups, which = np.unique(rows[:, k:], axis=0, return_inverse=True)
+        for g, values in enumerate(groups):
+            members = np.flatnonzero(which.ravel() == g)
+            vehicle = self.vehicle.coefficients._replace(**{c.name: float(v) for c, v in zip(self.coefficients, values)})
+            sets = [extensions_from(self.extension_names, row[:k], self.base) for row in rows[members]]
+            states = run_segments(vehicle, self.data.controls, sets, x0[members].reshape(-1, len(STATE_NAMES)),
+                                  np.tile(self.starts, members.size), np.full(members.size * w, self.length),
+                                  np.repeat(np.arange(members.size), w), measured=self.data.measured,
+                                  forced_states=DEFAULT_FORCED_STATES)
+            out[members] = states.reshape(members.size, w, self.length, len(STATE_NAMES))
+        return out
 
     def residuals_of(self, states: np.ndarray) -> np.ndarray:
         """Residual vectors, shape (P, rows), of simulated window states (P, windows, length, 12)."""
@@ -254,8 +283,7 @@ def fit(problem: WindowProblem, initial: Sequence[float] | None = None, *, start
     if not problem.names:
         res = problem.residual(np.zeros(0))
         return FitResult((), np.zeros(0), float(0.5 * res @ res), 1, True)
-    neutral = np.array([getattr(NEUTRAL, n) for n in problem.names], dtype=float)
-    initial = neutral if initial is None else np.asarray(initial, dtype=float)
+    initial = problem.neutral if initial is None else np.asarray(initial, dtype=float)
     settings = problem.settings.fit
     best: FitResult | None = None
     for start in _starts(problem, initial, settings.starts if starts is None else starts):
