@@ -7,11 +7,17 @@ one-step look-ahead. Residuals of open-loop windows are strongly autocorrelated,
 per-window error reductions are consistently positive (an across-window t statistic) and large enough,
 and the 95 % interval comes from the window jackknife, widened by the systematic errors that no window
 shows: how the log represents the elevator between samples, and a stated model-form allowance. Refitting without each window is approximated by
-one Gauss–Newton step from the full fit, using the per-window Jacobians that the fit already has:
+one Gauss–Newton step from the full fit, using the per-window Jacobians that the fit already has, *inside
+the bounds* (the fit's feasible region):
 
-    Δθ₋ₖ = −(H − Hₖ)⁻¹ (g − gₖ),   H = Σ JₖᵀJₖ,  g = Σ Jₖᵀrₖ,
+    Δθ₋ₖ = argmin ½ Δᵀ(H − Hₖ)Δ + (g − gₖ)ᵀΔ  subject to  lower ≤ θ + Δ ≤ upper,
+    H = Σ JₖᵀJₖ,  g = Σ Jₖᵀrₖ,
 
-and the window's cross-validated residual is rₖ + Jₖ Δθ₋ₖ.
+and the window's cross-validated residual is rₖ + Jₖ Δθ₋ₖ. Bounded, a left-out window's error is never
+below its in-sample error (θ is the best feasible point for all windows, θ + Δθ₋ₖ for the others): an
+unconstrained step at a bound leaves the feasible region and can score better than the fit itself.
+Residuals are those of `WindowProblem.residual` (initial w and q of every window at their best values),
+the same definition the held-out gain uses.
 """
 from __future__ import annotations
 
@@ -20,7 +26,7 @@ from dataclasses import dataclass, field, replace
 from typing import Sequence
 
 import numpy as np
-from scipy import stats
+from scipy import optimize, stats
 
 from pipeline.calibrate import FitResult, WindowProblem, fit
 from pipeline.calibration_settings import CalibrationSettings
@@ -37,6 +43,7 @@ class CrossValidation:
     window_pitch_error: np.ndarray
     replicates: np.ndarray  # (windows, parameters): the parameters refitted without each window
     pitch_rows: int
+    window_pitch_fit_error: np.ndarray  # in-sample squared pitch error of each window [rad²]
 
     @property
     def total(self) -> float:
@@ -46,33 +53,65 @@ class CrossValidation:
     def pitch_rmse_deg(self) -> float:
         return math.degrees(math.sqrt(self.window_pitch_error.sum() / self.pitch_rows))
 
+    @property
+    def in_sample_pitch_rmse_deg(self) -> float:
+        return math.degrees(math.sqrt(self.window_pitch_fit_error.sum() / self.pitch_rows))
+
 
 def _ridge_solve(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
     scale = max(float(np.trace(matrix)) / max(matrix.shape[0], 1), 1e-300)
     return np.linalg.solve(matrix + 1e-9 * scale * np.eye(matrix.shape[0]), vector)
 
 
-def cross_validate(problem: WindowProblem, values: np.ndarray, residual: np.ndarray,
-                   jacobian: np.ndarray) -> CrossValidation:
-    """Leave-one-window-out errors of the model fitted at ``values`` (see the module docstring)."""
-    k = values.size
+def bounded_newton_step(hessian: np.ndarray, gradient: np.ndarray, values: np.ndarray, lower: np.ndarray,
+                        upper: np.ndarray) -> np.ndarray:
+    """Δ minimising ½ΔᵀHΔ + gᵀΔ with ``lower ≤ values + Δ ≤ upper``: a bounded Gauss–Newton step.
+
+    Solved as the bounded linear least-squares problem ‖LᵀΔ + L⁻¹g‖² with H = LLᵀ (`scipy.optimize.lsq_linear`).
+    """
+    if values.size == 0:
+        return np.zeros(0)
+    scale = max(float(np.trace(hessian)) / hessian.shape[0], 1e-300)
+    factor = np.linalg.cholesky(hessian + 1e-9 * scale * np.eye(hessian.shape[0]))
+    target = -np.linalg.solve(factor, gradient)
+    # Every point of the box is allowed, including the bound a fitted value sits on.
+    low, high = lower - values, upper - values
+    result = optimize.lsq_linear(factor.T, target, bounds=(np.minimum(low, 0.0), np.maximum(high, 0.0)),
+                                 method="bvls")
+    return np.clip(result.x, low, high)
+
+
+def lowo_steps(jacobian: np.ndarray, residual: np.ndarray, rows: Sequence[slice], values: np.ndarray,
+               lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Bounded one-step refits without each group of ``rows``: (groups, parameters) steps from ``values``.
+
+    Rows in no group (e.g. prior rows of a MAP fit) stay in every refit.
+    """
+    hessian, gradient = jacobian.T @ jacobian, jacobian.T @ residual
+    steps = [bounded_newton_step(hessian - jacobian[r].T @ jacobian[r], gradient - jacobian[r].T @ residual[r],
+                                 values, lower, upper) for r in rows]
+    return np.array(steps).reshape(len(rows), values.size)
+
+
+def cross_validate(problem: WindowProblem, values: np.ndarray, residual: np.ndarray, jacobian: np.ndarray,
+                   columns: Sequence[int] | None = None) -> CrossValidation:
+    """Leave-one-window-out errors of the model fitted at ``values`` (see the module docstring).
+
+    ``jacobian`` holds the columns ``columns`` of the problem's parameters (default: all), whose bounds apply.
+    """
+    columns = list(range(len(problem.names))) if columns is None else list(columns)
     half = problem.scored.size
-    hessian = jacobian.T @ jacobian
-    gradient = jacobian.T @ residual
-    errors, pitch_errors, replicates = [], [], []
-    for rows in problem.rows:
-        r_k, j_k = residual[rows], jacobian[rows]
-        if k:
-            step = -_ridge_solve(hessian - j_k.T @ j_k, gradient - j_k.T @ r_k)
-            predicted = r_k + j_k @ step
-        else:
-            step, predicted = np.zeros(0), r_k
+    steps = lowo_steps(jacobian, residual, problem.rows, values, problem.lower[columns], problem.upper[columns])
+    errors, pitch_errors, fitted = [], [], []
+    for rows, step in zip(problem.rows, steps):
+        predicted = residual[rows] + jacobian[rows] @ step
         errors.append(predicted @ predicted)
         pitch = predicted[:half] * problem.data.noise_pitch
         pitch_errors.append(pitch @ pitch)
-        replicates.append(values + step)
-    return CrossValidation(np.array(errors), np.array(pitch_errors), np.array(replicates).reshape(len(problem.rows), k),
-                           half * problem.windows)
+        in_sample = residual[rows][:half] * problem.data.noise_pitch
+        fitted.append(in_sample @ in_sample)
+    return CrossValidation(np.array(errors), np.array(pitch_errors), values + steps, half * problem.windows,
+                           np.array(fitted))
 
 
 @dataclass(frozen=True)
@@ -107,6 +146,7 @@ class Cause:
     ci95: tuple[float, float]
     cv_gain_pitch_rmse_deg: float
     t_statistic: float
+    ci95_clipped: bool = False  # the interval ran past a bound and was cut there
 
     @property
     def unit(self) -> str:
@@ -116,7 +156,8 @@ class Cause:
     def as_json(self) -> dict[str, object]:
         spec = SPECS[self.name]
         return {"name": self.name, "estimate": spec.from_si(self.estimate), "unit": spec.unit,
-                "ci95": [spec.from_si(v) for v in self.ci95], "cv_gain_pitch_rmse_deg": self.cv_gain_pitch_rmse_deg}
+                "ci95": [spec.from_si(v) for v in self.ci95], "ci95_clipped": self.ci95_clipped,
+                "cv_gain_pitch_rmse_deg": self.cv_gain_pitch_rmse_deg}
 
 
 @dataclass(frozen=True)
@@ -139,6 +180,7 @@ class Selection:
     equivalence_classes: tuple[tuple[str, ...], ...] = ()
     separating_advice: dict[str, str] = field(default_factory=dict)
     correlations: dict[str, float] = field(default_factory=dict)
+    at_bound: tuple[Cause, ...] = ()  # selected, but fitted at a bound: evidence, never a cause
 
 
 def _improvement(before: CrossValidation, after: CrossValidation) -> tuple[float, float]:
@@ -160,9 +202,9 @@ def _linearised_rank(problem_all: WindowProblem, current: FitResult,
     for added in additions:
         idx = [columns[n] for n in current.names + added]
         j = jacobian[:, idx]
-        step = -_ridge_solve(j.T @ j, j.T @ residual)
+        step = bounded_newton_step(j.T @ j, j.T @ residual, point[idx], problem_all.lower[idx], problem_all.upper[idx])
         moved = residual + j @ step
-        scores[added] = cross_validate(problem_all, point[idx] + step, moved, j).total
+        scores[added] = cross_validate(problem_all, point[idx] + step, moved, j, idx).total
     return sorted(additions, key=scores.__getitem__)
 
 
@@ -234,16 +276,27 @@ def forward_selection(vehicle: VehicleConfig, data: MissionData, starts: np.ndar
             break
         visited.add(frozenset(current.fit.names))
 
-    causes = []
+    causes, bounded = [], []
     representation = input_representation_sd(vehicle, data, starts, length, settings, current.fit)
+    final_problem = _problem(vehicle, data, starts, length, current.fit.names, settings)
+    at_bound = estimates_at_bound(final_problem, current.fit.values)
     for i, name in enumerate(current.fit.names):
         estimate = float(current.fit.values[i])
         model_form = sel.model_form_fraction * abs(estimate - getattr(NEUTRAL, name))
         interval = jackknife_interval(current.cv.replicates[:, i], estimate,
                                       systematic_sd=math.hypot(float(representation[i]), model_form))
-        causes.append(Cause(name, estimate, interval, gains[name][0], gains[name][1]))
+        low, high = float(final_problem.lower[i]), float(final_problem.upper[i])
+        cause = Cause(name, estimate, (max(interval[0], low), min(interval[1], high)), gains[name][0],
+                      gains[name][1], bool(interval[0] < low or interval[1] > high))
+        # At its bound an estimate says the catalogue cannot explain the data, not what the cause is.
+        (bounded if at_bound[i] else causes).append(cause)
     classes, advice, correlations = _equivalences(vehicle, data, starts, length, settings, current, baseline)
-    return Selection(tuple(causes), current, baseline, tuple(steps), classes, advice, correlations)
+    return Selection(tuple(causes), current, baseline, tuple(steps), classes, advice, correlations, tuple(bounded))
+
+
+def estimates_at_bound(problem: WindowProblem, values: np.ndarray) -> np.ndarray:
+    """Which ``values`` lie within one Jacobian step (the fit's resolution) of a bound of ``problem``."""
+    return (values - problem.lower <= problem.steps) | (problem.upper - values <= problem.steps)
 
 
 def _drop_redundant(vehicle, data, starts, length, settings, current: ModelScore,
