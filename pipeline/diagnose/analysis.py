@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pipeline.calibrate import WindowProblem
-from pipeline.mission_data import Q, THETA, U, kinematic_depth_rate
+from pipeline.mission_data import Q, THETA, U
 
 
 @dataclass(frozen=True)
@@ -45,9 +45,14 @@ class WindowResiduals:
 
 
 def window_residuals(problem: WindowProblem, values: np.ndarray) -> WindowResiduals:
-    """Residuals of ``problem``'s windows with the extensions at ``values``, and the regressors."""
-    states = problem.simulate(np.asarray(values, dtype=float)[None, :])[0][:, problem.scored, :]
+    """Residuals of ``problem``'s windows with the parameters at ``values``, and the regressors.
+
+    The residuals are those the fit and the cross-validation score (`WindowProblem.residual`: each window's
+    initial w and q at their best values), in physical units and with the sign observed − simulated; one
+    definition for the fit, the cross-validation and the held-out gain.
+    """
     data = problem.data
+    projected = problem.residual(np.asarray(values, dtype=float)).reshape(problem.windows, 2, problem.scored.size)
     index = problem.starts[:, None] + problem.scored[None, :]
     elevator = data.controls.elevator[index]
     elevator_rate = np.gradient(data.controls.elevator, data.controls.dt)[index]
@@ -64,8 +69,7 @@ def window_residuals(problem: WindowProblem, values: np.ndarray) -> WindowResidu
         "battery position [m]": data.controls.mass_position[index],
         "depth rate [m/s]": data.depth_rate[index],
     }
-    return WindowResiduals(problem.obs_pitch - states[..., THETA],
-                           problem.obs_depth_rate - kinematic_depth_rate(states),
+    return WindowResiduals(-projected[:, 0] * data.noise_pitch, -projected[:, 1] * data.noise_depth_rate,
                            regressors, elevator, data.controls.dt)
 
 
