@@ -1,0 +1,119 @@
+# Structural identification (pipeline/diagnose/structure.py) and the adequacy verdict
+# (pipeline/diagnose/adequacy.py).
+#
+# Every coefficient is a key of the vehicle YAML (configs/vehicles/*.yaml, names as in
+# pipeline/vehicle/coefficients.py), in its SI unit. The prior's centre is always the vehicle file's value;
+# `prior_sd` is its spread, `bounds` are wide enough for another vehicle of this class, `step` is the
+# forward-difference step of the Jacobian. "Table 3.1" and "App. A/B" are the reference
+# (shared/reference/raanan-2014-lrauv-fault-detection.md); "notes" is shared/notes/diagnosis-methods.md.
+coefficients:
+  Muw:
+    prior_sd: 105.0
+    bounds: [-300.0, 400.0]
+    step: 2.0
+    source: "hull lift and Munk moment from empirical formulas: MBARI's refits moved such coefficients 2-10x (notes), so sd = |App. A value|"
+  Zuw:
+    prior_sd: 24.0
+    bounds: [-150.0, 100.0]
+    step: 1.0
+    source: "hull lift from empirical formulas: sd = |App. A value|, as Muw"
+  Muq:
+    prior_sd: 61.0
+    bounds: [-300.0, 200.0]
+    step: 2.0
+    source: "added-mass cross term and fin lift from empirical formulas: sd = |App. A value|, as Muw"
+  Zuq:
+    prior_sd: 9.0
+    bounds: [-100.0, 100.0]
+    step: 1.0
+    source: "added-mass cross term and fin lift: sd = |App. A value|, as Muw"
+  Mqq:
+    prior_sd: 411.0
+    bounds: [-2500.0, -20.0]
+    step: 10.0
+    source: "Table 3.1: the reference's own fit moved M_qq by 411 kg m2 (-632.7 to -221.7)"
+  Mqdot:
+    prior_sd: 17.0
+    bounds: [-150.0, 0.0]
+    step: 1.0
+    source: "added mass from strip theory: half of the App. A value (added inertia of slender hulls is known to tens of percent)"
+  Zww:
+    prior_sd: 300.0
+    bounds: [-3000.0, -50.0]
+    step: 10.0
+    source: "cross-flow drag from an assumed drag coefficient: half of the App. A value"
+  fin_lift_slope:
+    prior_sd: 2.0
+    bounds: [1.0, 12.0]
+    step: 0.05
+    source: "Table 3.1: the reference's fit moved dCL by 2.01 /rad (4.13 to 6.14)"
+  fin_x:
+    prior_sd: 0.3
+    bounds: [-1.6, -0.2]
+    step: 0.01
+    source: "App. A measures x_fin to the elevator axle; the centre of pressure of another fin design may sit some 0.3 m from it on a 2.3 m hull"
+  fin_stall_angle:
+    prior_sd: 0.15
+    bounds: [0.08, 0.8]
+    step: 0.01
+    source: "robsFins.m stalls at 30 deg; low-aspect-ratio fins stall anywhere from about 10 to 35 deg (0.15 rad)"
+  x_g_fixed:
+    prior_sd: 0.002
+    bounds: [-0.02, 0.02]
+    step: 0.00005
+    source: "trim ballasting: a 2 mm error in x_G is a 14 deg pitch change at 1 m/s (notes), larger than any trimmed vehicle shows"
+  drop_weight_mass:
+    prior_sd: 1.0
+    bounds: [0.0, 5.0]
+    step: 0.05
+    source: "App. B: one 1 kg drop weight; it may be absent (dropped, or another configuration)"
+  rho:
+    prior_sd: 3.0
+    bounds: [995.0, 1035.0]
+    step: 0.2
+    source: "sea water 1020-1030 kg/m3 over the ocean's range of temperature and salinity; fresh water 1000"
+
+# Per-log effects fitted beside the shared structure (every catalogue extension, neutral-centred). Their
+# spread is the size a per-mission effect typically has: it decides, by MAP, how a change that one log
+# cannot place is shared between a vehicle constant and a mission effect (see the equivalence classes).
+effect_prior_sd:          # in each extension's unit (pipeline/vehicle/extensions.py)
+  elevator_offset: 2.0    # deg: the reference found -0.9 and -4.8 deg (Table 3.1, notes)
+  elevator_backlash: 2.0  # deg: the reference's dead band, 0.65-1 deg (Table 3.1)
+  elevator_lag: 1.0       # s
+  buoyancy_offset: 0.7    # kg
+  cg_x_offset: 0.003      # m: 3 mm is a large trim error (notes: 0.9 mm moves trim pitch 7.5 deg)
+  pitch_damping_scale: 0.5
+  lift_slope_scale: 0.5
+
+identifiability:
+  determined_ratio: 2.0     # a scaled direction is determined by the data when its singular value exceeds
+                            # this many times the prior's (1): the data's information is 4x the prior's
+  equivalence_correlation: 0.9  # parameters whose posterior correlation exceeds this form one class
+
+separating_data:            # what would separate the members of a class, for the report
+  Muw: "steady flight at several angles of attack at one speed (battery trim sweeps with the elevator held)"
+  Zuw: "depth rate at several trimmed angles of attack"
+  Muq: "pitch-rate steps at two speeds"
+  Zuq: "depth-rate response to pitch-rate steps"
+  Mqq: "fast pitch reversals (large q|q|) at low speed"
+  Mqdot: "elevator steps: the pitch acceleration right after a step"
+  Zww: "steep dives at low speed (large w|w|)"
+  fin_lift_slope: "elevator steps at several speeds in the linear range"
+  fin_x: "elevator steps at several speeds: the fin's heave force and pitch moment in ratio"
+  fin_stall_angle: "elevator steps beyond 10 deg"
+  x_g_fixed: "several logs of this vehicle at different battery trims given together, or battery-only pitch tests"
+  drop_weight_mass: "a log before and after the drop weight is released"
+  rho: "the depth rate with the buoyancy engine at neutral, or a CTD density"
+  elevator_offset: "speed variation, and several logs given together (a constant is shared, a per-log offset is not)"
+  cg_x_offset: "several logs of this vehicle given together (shared x_G, per-log offsets)"
+  pitch_damping_scale: "several logs of this vehicle given together (shared M_qq, per-log scale)"
+  lift_slope_scale: "several logs of this vehicle given together (shared lift slope, per-log scale)"
+  buoyancy_offset: "several logs given together, or the depth rate at neutral buoyancy"
+  elevator_backlash: "elevator reversals at different rates"
+  elevator_lag: "elevator reversals at different rates"
+
+adequacy:                   # the verdict on a calibrated model (pipeline/diagnose/adequacy.py); calibrated below
+  ljung_box_lags: 10        # lags of the Ljung-Box statistic of each held-out window's pitch residual
+  min_ljung_box_p: 0.0      # placeholder until calibrated
+  max_rmse_to_noise: 1.0e9  # placeholder until calibrated
+  max_cv_to_in_sample: 1.0e9

@@ -1,0 +1,301 @@
+"""Structural identification: when the catalogue of extensions cannot explain a log, fit the model's own
+coefficients.
+
+The catalogue (`pipeline.vehicle.extensions`) describes small departures of a vehicle from its model. Data
+from a vehicle the model describes wrongly in structure — another hull, fins elsewhere, no Munk moment —
+leave it at its bounds. Here the coefficients of the vehicle file listed in ``configs/structure.yaml``
+(M_uw, Z_uw, M_qq, fin lift slope, fin x, …; the terms of Eqs. 2.3 and 2.5 of the reference and of its
+fin model) are fitted by regularised output error, the maximum a posteriori estimate
+
+    min_θ  Σₗ ‖rₗ(θ_s, eₗ)‖²  +  ‖(θ_s − θ_s,file)/σ_s‖²  +  Σₗ ‖(eₗ − e_neutral)/σ_e‖²,
+
+over every window of every log given together: the structure θ_s is shared, each log ℓ has its own
+extensions eₗ (its per-mission effects) and its own initial states (free per window by variable
+projection, `pipeline.calibrate.WindowProblem`). rₗ are the windows' residuals in noise units; the priors
+(centre: the vehicle file's value; spread and source in the configuration) are extra residual rows, so the
+fit is `pipeline.calibrate.fit` and the leave-one-window-out machinery of `pipeline.diagnose.selection`
+applies unchanged.
+
+Identifiability: the data's Jacobian in prior-scaled units, Jₛ = J·diag(σ), has singular values s; a
+direction is determined by the data where s exceeds ``identifiability.determined_ratio`` (the prior's
+singular value is 1). Parameters whose posterior correlation, from (JₛᵀJₛ + I)⁻¹, exceeds
+``equivalence_correlation`` form one equivalence class: this data set determines only their combination,
+and the prior shares it among them (Raue et al. 2009 on why the Fisher matrix alone can mislead: the
+interval here is the larger of the Laplace and the window-jackknife ones).
+
+The identified model is the vehicle file with the MAP structure; `write_identified_vehicle` saves it as a
+file with ``base:`` the default and, per value, the logs and interval it came from.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+import yaml
+
+from pipeline.atomic import atomic_path
+from pipeline.calibrate import (
+    EXTENSION_NAMES,
+    CalibrationSettings,
+    FitResult,
+    FreeCoefficient,
+    MissionData,
+    WindowProblem,
+    fit,
+)
+from pipeline.diagnose.selection import estimates_at_bound, jackknife_interval, lowo_steps
+from pipeline.errors import ConfigError
+from pipeline.vehicle.config import COEFFICIENT_NAMES, VehicleConfig
+from pipeline.yaml_file import read_yaml_mapping
+
+
+@dataclass(frozen=True)
+class CoefficientPrior:
+    """One structural coefficient: its free-parameter step and bounds, its prior spread and the source."""
+
+    free: FreeCoefficient
+    prior_sd: float
+    source: str
+
+    @property
+    def name(self) -> str:
+        return self.free.name
+
+
+@dataclass(frozen=True)
+class StructureSettings:
+    """The contents of ``configs/structure.yaml`` (see that file for each meaning and source)."""
+
+    coefficients: tuple[CoefficientPrior, ...]
+    effect_prior_sd: Mapping[str, float]
+    determined_ratio: float
+    equivalence_correlation: float
+    separating_data: Mapping[str, str]
+    adequacy: Mapping[str, float]
+    path: Path
+
+
+def default_structure_path() -> Path:
+    return Path(__file__).resolve().parents[2] / "configs" / "structure.yaml"
+
+
+def _positive(path: Path, key: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+        raise ConfigError(path, f"{key}: expected a positive number, got {value!r}")
+    return float(value)
+
+
+def load_structure_settings(path: str | Path | None = None) -> StructureSettings:
+    """Read the structural catalogue; an unknown coefficient or a bad prior is a one-line `ConfigError`."""
+    path = Path(path) if path is not None else default_structure_path()
+    data = read_yaml_mapping(path)
+    for section in ("coefficients", "effect_prior_sd", "identifiability", "adequacy"):
+        if not isinstance(data.get(section), dict):
+            raise ConfigError(path, f"{section}: missing section")
+    priors = []
+    for name, entry in data["coefficients"].items():
+        if name not in COEFFICIENT_NAMES:
+            raise ConfigError(path, f"coefficients.{name}: not a vehicle coefficient")
+        bounds = entry.get("bounds") if isinstance(entry, dict) else None
+        if not (isinstance(bounds, list) and len(bounds) == 2 and bounds[0] < bounds[1]):
+            raise ConfigError(path, f"coefficients.{name}.bounds: expected [low, high] with low < high")
+        free = FreeCoefficient(name, _positive(path, f"coefficients.{name}.step", entry.get("step")),
+                               float(bounds[0]), float(bounds[1]))
+        priors.append(CoefficientPrior(free, _positive(path, f"coefficients.{name}.prior_sd", entry.get("prior_sd")),
+                                       str(entry.get("source", ""))))
+    effects = {}
+    for name in EXTENSION_NAMES:
+        effects[name] = _positive(path, f"effect_prior_sd.{name}", data["effect_prior_sd"].get(name))
+    ident = data["identifiability"]
+    return StructureSettings(tuple(priors), effects, _positive(path, "identifiability.determined_ratio",
+                                                               ident.get("determined_ratio")),
+                             _positive(path, "identifiability.equivalence_correlation",
+                                       ident.get("equivalence_correlation")),
+                             data.get("separating_data") or {}, data["adequacy"], path)
+
+
+@dataclass(frozen=True)
+class LogWindows:
+    """One log as the structural fit sees it: its data and the windows fitted."""
+
+    data: MissionData
+    starts: np.ndarray
+    length: int
+
+
+class JointProblem:
+    """Residuals of the windows of several logs with shared structure and per-log extensions, plus the
+    prior rows; the interface of `WindowProblem` that `fit` and the leave-one-window-out steps use.
+
+    Parameter vector: the structural coefficients, then every log's extensions (``EXTENSION_NAMES``).
+    """
+
+    def __init__(self, vehicle: VehicleConfig, logs: Sequence[LogWindows], settings: CalibrationSettings,
+                 structure: StructureSettings) -> None:
+        free = [c.free for c in structure.coefficients]
+        self.settings = settings
+        self.problems = [WindowProblem(vehicle, log.data, log.starts, log.length, EXTENSION_NAMES, settings,
+                                       coefficients=free) for log in logs]
+        s, e = len(free), len(EXTENSION_NAMES)
+        self.structure_names = tuple(c.name for c in free)
+        self.names = self.structure_names + tuple(f"{log.data.mission}:{n}" for log in logs for n in EXTENSION_NAMES)
+        # Each log's problem orders its parameters extensions first, then structure.
+        self._columns = [np.concatenate([s + e * i + np.arange(e), np.arange(s)]) for i in range(len(logs))]
+        pick = lambda attribute: np.concatenate([getattr(self.problems[0], attribute)[e:]]  # noqa: E731
+                                                + [getattr(p, attribute)[:e] for p in self.problems])
+        self.neutral, self.steps, self.lower, self.upper = (pick(a) for a in ("neutral", "steps", "lower", "upper"))
+        self.prior_sd = np.concatenate([[c.prior_sd for c in structure.coefficients]]
+                                       + [[structure.effect_prior_sd[n] for n in EXTENSION_NAMES]] * len(logs))
+        sizes = [p.rows[-1].stop if p.rows else 0 for p in self.problems]
+        offsets = np.concatenate(([0], np.cumsum(sizes)))
+        self.data_rows = int(offsets[-1])
+        self.rows = [slice(o + r.start, o + r.stop) for p, o in zip(self.problems, offsets) for r in p.rows]
+        self._offsets = offsets
+
+    @property
+    def windows(self) -> int:
+        return len(self.rows)
+
+    def _prior(self, values: np.ndarray) -> np.ndarray:
+        return (values - self.neutral) / self.prior_sd
+
+    def residual(self, values: np.ndarray) -> np.ndarray:
+        values = np.asarray(values, dtype=float)
+        parts = [p.residual(values[c]) for p, c in zip(self.problems, self._columns)]
+        return np.concatenate(parts + [self._prior(values)])
+
+    def residual_and_jacobian(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        values = np.asarray(values, dtype=float)
+        jacobian = np.zeros((self.data_rows + values.size, values.size))
+        parts = []
+        for p, c, o in zip(self.problems, self._columns, self._offsets):
+            residual, block = p.residual_and_jacobian(values[c])
+            parts.append(residual)
+            jacobian[o:o + residual.size, c] = block
+        jacobian[self.data_rows:, :] = np.diag(1.0 / self.prior_sd)
+        return np.concatenate(parts + [self._prior(values)]), jacobian
+
+
+@dataclass(frozen=True)
+class StructureEstimate:
+    """One identified coefficient: MAP estimate, 95 % interval (clipped at the bounds, and flagged), the
+    prior (centre, s.d.), and whether it sits at a bound."""
+
+    name: str
+    estimate: float
+    unit: str
+    ci95: tuple[float, float]
+    prior: tuple[float, float]
+    ci95_clipped: bool
+    at_bound: bool
+
+    def as_json(self) -> dict:
+        return {"name": self.name, "estimate": self.estimate, "unit": self.unit, "ci95": list(self.ci95),
+                "prior": {"centre": self.prior[0], "sd": self.prior[1]}, "ci95_clipped": self.ci95_clipped,
+                "at_bound": self.at_bound}
+
+
+@dataclass(frozen=True)
+class StructureIdentification:
+    """The identified structure of one vehicle from the logs given together."""
+
+    logs: tuple[str, ...]
+    estimates: tuple[StructureEstimate, ...]
+    effects: Mapping[str, Mapping[str, float]]  # per log, the extensions fitted beside the structure
+    singular_values: tuple[float, ...]
+    determined: tuple[Mapping[str, float], ...]  # the scaled combinations the data determine
+    equivalence_classes: tuple[tuple[str, ...], ...]
+    separating_advice: Mapping[str, str]
+    vehicle: VehicleConfig  # the vehicle file with the MAP structure
+    fit: FitResult
+
+
+def _laplace_sd(jacobian: np.ndarray, data_rows: int, prior_sd: np.ndarray) -> tuple[np.ndarray, np.ndarray,
+                                                                                      np.ndarray, np.ndarray]:
+    """Posterior s.d. and correlation (Laplace, unit residual variance), and the SVD of the data's Jacobian
+    in prior-scaled units (singular values, right singular vectors)."""
+    scaled = jacobian[:data_rows] * prior_sd[None, :]
+    _, singular, vt = np.linalg.svd(scaled, full_matrices=False)
+    covariance = np.linalg.inv(scaled.T @ scaled + np.eye(prior_sd.size))
+    sd = np.sqrt(np.diag(covariance))
+    return sd * prior_sd, covariance / np.outer(sd, sd), singular, vt
+
+
+def _classes(names: Sequence[str], correlation: np.ndarray, threshold: float) -> list[tuple[str, ...]]:
+    """Connected components of |posterior correlation| ≥ ``threshold`` with more than one member."""
+    label = list(range(len(names)))
+    for i in range(len(names)):
+        for j in range(i + 1, len(names)):
+            if abs(correlation[i, j]) >= threshold:
+                old, new = label[j], label[i]
+                label = [new if x == old else x for x in label]
+    groups: dict[int, list[str]] = {}
+    for name, group in zip(names, label):
+        groups.setdefault(group, []).append(name)
+    return [tuple(members) for members in groups.values() if len(members) > 1]
+
+
+def _short(name: str) -> str:
+    """A per-log parameter's extension name (``mission:elevator_offset`` → ``elevator_offset``)."""
+    return name.rsplit(":", 1)[-1]
+
+
+def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], settings: CalibrationSettings,
+                       structure: StructureSettings) -> StructureIdentification:
+    """MAP fit of the structural coefficients shared by ``logs`` (see the module docstring)."""
+    problem = JointProblem(vehicle, logs, settings, structure)
+    result = fit(problem, problem.neutral, starts=1)
+    residual, jacobian = problem.residual_and_jacobian(result.values)
+    laplace_sd, correlation, singular, vt = _laplace_sd(jacobian, problem.data_rows, problem.prior_sd)
+    steps = lowo_steps(jacobian, residual, problem.rows, result.values, problem.lower, problem.upper)
+    at_bound = estimates_at_bound(problem, result.values)
+    estimates = []
+    for i, prior in enumerate(structure.coefficients):
+        value = float(result.values[i])
+        low, high = jackknife_interval(result.values[i] + steps[:, i], value)
+        half = max(high - value, 1.96 * float(laplace_sd[i]))
+        low, high = value - half, value + half
+        lower, upper = problem.lower[i], problem.upper[i]
+        estimates.append(StructureEstimate(prior.name, value, vehicle.units.get(prior.name, ""),
+                                           (max(low, lower), min(high, upper)), (float(problem.neutral[i]),
+                                                                                 prior.prior_sd),
+                                           bool(low < lower or high > upper), bool(at_bound[i])))
+    s = len(structure.coefficients)
+    effects = {log.data.mission: dict(zip(EXTENSION_NAMES, map(float, result.values[s + k * len(EXTENSION_NAMES):
+                                                                             s + (k + 1) * len(EXTENSION_NAMES)])))
+               for k, log in enumerate(logs)}
+    determined = tuple({name: float(weight) for name, weight in zip(problem.names, row) if abs(weight) >= 0.2}
+                       for value, row in zip(singular, vt) if value >= structure.determined_ratio)
+    classes = [c for c in _classes(problem.names, correlation, structure.equivalence_correlation)
+               if any(name in problem.structure_names for name in c)]
+    advice = {" ~ ".join(c): "; ".join(dict.fromkeys(structure.separating_data.get(_short(n), "more varied manoeuvres")
+                                                     for n in c)) for c in classes}
+    identified = vehicle.replace(**{e.name: e.estimate for e in estimates})
+    return StructureIdentification(tuple(log.data.mission for log in logs), tuple(estimates), effects,
+                                   tuple(map(float, singular)), determined, tuple(classes), advice, identified, result)
+
+
+def write_identified_vehicle(identification: StructureIdentification, base: VehicleConfig, path: Path) -> Path:
+    """Save the identified model as a vehicle file with ``base:`` the file it was identified from; every
+    value names the logs and its 95 % interval. `pipeline.vehicle.config.load_vehicle_config` reads it."""
+    logs = ", ".join(identification.logs)
+    coefficients = {}
+    for e in identification.estimates:
+        coefficients[e.name] = {"value": e.estimate, "unit": e.unit,
+                                "source": f"identified from {logs}: MAP estimate, 95 % interval "
+                                          f"[{e.ci95[0]:.6g}, {e.ci95[1]:.6g}]"
+                                          f"{' (clipped at a bound)' if e.ci95_clipped else ''}, prior "
+                                          f"{e.prior[0]:.6g} +/- {e.prior[1]:.6g}"}
+    base_file = base.files[-1]
+    document = {"name": base.name, "description": f"{base.name} with its structure identified from {logs}",
+                "base": os.path.relpath(base_file.resolve(), path.parent.resolve()), "coefficients": coefficients}
+    with atomic_path(path) as tmp:
+        tmp.write_text(yaml.safe_dump(document, sort_keys=False))
+    return path
+
+
+__all__ = ["CoefficientPrior", "JointProblem", "LogWindows", "StructureEstimate", "StructureIdentification",
+           "StructureSettings", "identify_structure", "load_structure_settings", "write_identified_vehicle"]
