@@ -80,7 +80,9 @@ def calibration_check_results(diagnosis: Diagnosis, settings: CalibrationSetting
         elif min(cause.estimate - low, high - cause.estimate) <= BOUND_TOLERANCE * (high - low):
             on_bound.append(cause.name)
     not_finite += [k for k, v in diagnosis.extensions.as_dict().items() if not math.isfinite(v)]
-    before, after = diagnosis.heldout_before.pitch_rmse_deg, diagnosis.heldout_after.pitch_rmse_deg
+    # No window held out: the gain cannot be measured, and the checks say so (NaN fails both).
+    before = diagnosis.heldout_before.pitch_rmse_deg if diagnosis.heldout_before is not None else math.nan
+    after = diagnosis.heldout_after.pitch_rmse_deg if diagnosis.heldout_after is not None else math.nan
     windows_used = diagnosis.fit_windows + diagnosis.heldout_windows
     converged = not on_bound and not not_finite and windows_used > 0 and math.isfinite(after)
     yield dg.AssetCheckResult(check_name=CONVERGED, asset_key="calibration", passed=converged, metadata={

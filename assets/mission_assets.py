@@ -90,8 +90,9 @@ def calibration_and_diagnosis(context: dg.AssetExecutionContext, state_table: pd
     yield dg.Output({"summary": summary, "report": report, "figures": figures}, output_name="diagnosis", metadata={
         "named causes": causes,
         "windows used": summary["windows_used"],
-        "pitch RMSE before [deg]": float(held["pitch_rmse_deg_before"]),
-        "pitch RMSE after [deg]": float(held["pitch_rmse_deg_after"]),
+        "model": summary["adequacy"]["verdict"],
+        "pitch RMSE before [deg]": float(held.get("pitch_rmse_deg_before", math.nan)),
+        "pitch RMSE after [deg]": float(held.get("pitch_rmse_deg_after", math.nan)),
         "cannot tell apart": "; ".join(" ~ ".join(c) for c in summary["equivalence_classes"]) or "none",
         "report": dg.MetadataValue.md(embed_figures(report, figures)),
     })

@@ -4,8 +4,9 @@
 # Every coefficient is a key of the vehicle YAML (configs/vehicles/*.yaml, names as in
 # pipeline/vehicle/coefficients.py), in its SI unit. The prior's centre is always the vehicle file's value;
 # `prior_sd` is its spread, `bounds` are wide enough for another vehicle of this class, `step` is the
-# forward-difference step of the Jacobian. "Table 3.1" and "App. A/B" are the reference
-# (shared/reference/raanan-2014-lrauv-fault-detection.md); "notes" is shared/notes/diagnosis-methods.md.
+# forward-difference step of the Jacobian. "Table 3.1" and "App. A/B" are the reference (B. Y. Raanan,
+# "Fault detection for long-duration AUV missions with minimal human intervention", MBARI internship report,
+# 2014); "notes" are the project's notes on diagnosis methods behind configs/calibration.yaml.
 coefficients:
   Muw:
     prior_sd: 105.0
@@ -85,6 +86,11 @@ effect_prior_sd:          # in each extension's unit (pipeline/vehicle/extension
   pitch_damping_scale: 0.5
   lift_slope_scale: 0.5
 
+fit:                        # the joint MAP fit (pipeline/diagnose/structure.py)
+  max_windows_per_log: 40   # fitted windows per log in the structural fit, evenly spread (40 min of 60 s
+                            # windows; the catalogue afterwards fits on all of them)
+  max_nfev: 40              # evaluations of the joint fit (least_squares max_nfev)
+
 identifiability:
   determined_ratio: 2.0     # a scaled direction is determined by the data when its singular value exceeds
                             # this many times the prior's (1): the data's information is 4x the prior's
@@ -112,8 +118,15 @@ separating_data:            # what would separate the members of a class, for th
   elevator_backlash: "elevator reversals at different rates"
   elevator_lag: "elevator reversals at different rates"
 
-adequacy:                   # the verdict on a calibrated model (pipeline/diagnose/adequacy.py); calibrated below
-  ljung_box_lags: 10        # lags of the Ljung-Box statistic of each held-out window's pitch residual
-  min_ljung_box_p: 0.0      # placeholder until calibrated
-  max_rmse_to_noise: 1.0e9  # placeholder until calibrated
-  max_cv_to_in_sample: 1.0e9
+adequacy:                   # the verdict on a calibrated model (pipeline/diagnose/adequacy.py)
+  # Calibrated on 8 synthesised 3 h missions of the first plant (the fitted model's own equations, so the
+  # model is correct): seeds 777000-777007 of configs/synth.yaml, half with one catalogue effect hidden
+  # (drawn as in tests/diagnose/hidden.py), diagnosed with the default tethys.yaml. There, held-out
+  # Ljung-Box Q per lag was 73.5-86.6 (p < 1e-150 on every one: open-loop output-error residuals are never
+  # white), RMSE / noise floor 4.2-6.7 (the floor is the white part only) and CV / in-sample 1.000-1.0023.
+  # On the Gazebo testYoYoCircle CSVs with the same model: Q per lag 109, RMSE / noise 590, an extension at
+  # its bound. Thresholds sit above the correct-model range by a margin of about three of its s.d.
+  ljung_box_lags: 10        # lags (4 s at 0.4 s) of each held-out window's pitch residual
+  max_ljung_box_q_per_lag: 100.0
+  max_rmse_to_noise: 10.0
+  max_cv_to_in_sample: 1.05

@@ -275,11 +275,12 @@ def _starts(problem: WindowProblem, initial: np.ndarray, count: int) -> list[np.
     return starts
 
 
-def fit(problem: WindowProblem, initial: Sequence[float] | None = None, *, starts: int | None = None) -> FitResult:
+def fit(problem: WindowProblem, initial: Sequence[float] | None = None, *, starts: int | None = None,
+        max_nfev: int | None = None) -> FitResult:
     """Bounded least squares over the problem's windows from a few starts strictly inside the bounds.
 
     ``starts`` (default: the settings' ``fit.starts``) counts ``initial`` itself; one start suits a warm
-    start from a neighbouring model, whose minimum is near."""
+    start from a neighbouring model, whose minimum is near. ``max_nfev`` defaults to ``fit.max_nfev``."""
     if not problem.names:
         res = problem.residual(np.zeros(0))
         return FitResult((), np.zeros(0), float(0.5 * res @ res), 1, True)
@@ -289,7 +290,8 @@ def fit(problem: WindowProblem, initial: Sequence[float] | None = None, *, start
     for start in _starts(problem, initial, settings.starts if starts is None else starts):
         result = least_squares(problem.residual, start, jac=lambda x: problem.residual_and_jacobian(x)[1],
                                bounds=(problem.lower, problem.upper), x_scale="jac", loss=settings.loss,
-                               f_scale=settings.f_scale, max_nfev=settings.max_nfev)
+                               f_scale=settings.f_scale,
+                               max_nfev=settings.max_nfev if max_nfev is None else max_nfev)
         res = problem.residual(result.x)
         candidate = FitResult(problem.names, result.x, float(0.5 * res @ res), int(result.nfev), bool(result.success))
         if best is None or candidate.cost < best.cost:

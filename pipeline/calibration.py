@@ -5,6 +5,11 @@ Values are SI inside (`ModelExtensions`); the document form (`to_dict`, YAML or 
 extension in the catalogue's unit (degrees for elevator angles) with that unit beside it, and `from_dict`
 reads it back. The ``version`` is the first 12 hex digits of the SHA-256 of the document's content
 (everything but ``version`` and ``created``), so two calibrations with the same result share a version.
+
+When the diagnosis identified the vehicle's structure (`pipeline.diagnose.structure`), the identified
+coefficients are part of the model: ``structure`` holds them [SI, the vehicle file's units], the document
+gains a ``structure`` key (absent otherwise, so a calibration on the file's own model keeps its form and
+version), and `vehicle_model` applies them to the vehicle file's configuration.
 """
 from __future__ import annotations
 
@@ -32,6 +37,15 @@ class CalibratedCause:
 
 
 @dataclass(frozen=True)
+class IdentifiedCoefficient:
+    """A vehicle coefficient replaced by structural identification: its value [SI] and the file's unit."""
+
+    name: str
+    value: float
+    unit: str
+
+
+@dataclass(frozen=True)
 class Calibration:
     """The calibrated model of one mission.
 
@@ -53,6 +67,8 @@ class Calibration:
         Content hash (see the module docstring).
     created : str
         UTC time of the calibration, ISO 8601.
+    structure : tuple of IdentifiedCoefficient
+        The identified coefficients that replace the vehicle file's values (empty: the file's model).
     """
 
     mission: str
@@ -63,18 +79,29 @@ class Calibration:
     code_version: str
     version: str
     created: str
+    structure: tuple[IdentifiedCoefficient, ...] = ()
 
     @classmethod
     def create(cls, mission: str, vehicle: VehicleConfig, extensions: ModelExtensions,
-               causes: tuple[CalibratedCause, ...], *, code_version: str) -> "Calibration":
-        """A new calibration, versioned by its content and stamped with the current time."""
+               causes: tuple[CalibratedCause, ...], *, code_version: str,
+               structure: Mapping[str, float] | None = None) -> "Calibration":
+        """A new calibration of ``vehicle`` (the vehicle file's model), versioned by its content and stamped
+        with the current time; ``structure`` maps identified coefficients to their values [SI]."""
+        identified = tuple(IdentifiedCoefficient(name, float(value), vehicle.units.get(name, ""))
+                           for name, value in (structure or {}).items())
         draft = cls(mission, vehicle.name, tuple(str(p) for p in vehicle.files), extensions, tuple(causes),
-                    code_version, "", datetime.now(timezone.utc).isoformat(timespec="seconds"))
+                    code_version, "", datetime.now(timezone.utc).isoformat(timespec="seconds"), identified)
         version = hashlib.sha256(json.dumps(draft._content(), sort_keys=True).encode()).hexdigest()[:12]
         return cls(**{**draft.__dict__, "version": version})
 
+    def vehicle_model(self, vehicle: VehicleConfig) -> VehicleConfig:
+        """``vehicle`` (the configuration this calibration extends) with the identified structure applied."""
+        return vehicle.replace(**{c.name: c.value for c in self.structure}) if self.structure else vehicle
+
     def _content(self) -> dict[str, Any]:
         values = self.extensions.in_units()
+        structure = ({"structure": {c.name: {"value": c.value, "unit": c.unit} for c in self.structure}}
+                     if self.structure else {})
         return {
             "mission": self.mission,
             "base": list(self.vehicle_files),
@@ -82,6 +109,7 @@ class Calibration:
             "extensions": {name: {"value": float(values[name]), "unit": SPECS[name].unit} for name in EXTENSION_NAMES},
             "causes": [{"name": c.name, "ci95": [float(SPECS[c.name].from_si(v)) for v in c.ci95]} for c in self.causes],
             "code_version": self.code_version,
+            **structure,
         }
 
     def to_dict(self) -> dict[str, Any]:
@@ -104,9 +132,11 @@ class Calibration:
                 values[name] = float(entry["value"])
             causes = tuple(CalibratedCause(str(c["name"]), tuple(SPECS[c["name"]].to_si(v) for v in c["ci95"]))
                            for c in document.get("causes") or ())
+            structure = tuple(IdentifiedCoefficient(str(name), float(entry["value"]), str(entry["unit"]))
+                              for name, entry in (document.get("structure") or {}).items())
             return cls(str(document["mission"]), str(document["vehicle"]), tuple(map(str, document["base"])),
                        ModelExtensions.from_units(values), causes, str(document["code_version"]),
-                       str(document["version"]), str(document["created"]))
+                       str(document["version"]), str(document["created"]), structure)
         except (KeyError, TypeError, ValueError, AttributeError) as exc:
             raise CalibrationError(source, f"not a calibration document ({type(exc).__name__}: {exc})") from None
 

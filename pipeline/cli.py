@@ -95,13 +95,19 @@ def _cmd_ingest(args: argparse.Namespace) -> int:
 def _cmd_diagnose(args: argparse.Namespace) -> int:
     from pipeline.archive import find_fault_catalogue, identify_log, load_fault_catalogue, log_entry
     from pipeline.calibration_settings import load_calibration_settings
+    from pipeline.diagnose import prepare_log
     from pipeline.diagnose.report import write_json, write_report
     from pipeline.diagnose.static_trim import TEST_KINDS, load_static_trim_settings, static_trim
+    from pipeline.diagnose.structure import write_identified_vehicle
     from pipeline.errors import CalibrationError
-    from pipeline.runner import calibrate, mission_vehicle, tabulate
+    from pipeline.runner import calibrate_together, mission_vehicle, tabulate
 
     settings = load_calibration_settings(args.settings)
     given = load_fault_catalogue(args.faults) if args.faults else None
+    # Logs are grouped by the vehicle configuration they are simulated with: where a vehicle's model fails,
+    # its logs identify its structure together; logs of different vehicles are never identified jointly.
+    groups: dict[tuple, tuple] = {}
+    paths: dict[str, str] = {}  # mission id -> the log given
     results, failed = [], 0
     for path in args.logs:
         try:
@@ -110,7 +116,7 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
             log = identify_log(log_entry(path))
             vehicle = mission_vehicle(log.vehicle, args.vehicle)
             tables = tabulate(log, vehicle, faults=faults)
-            diagnosis, calibration = calibrate(tables, vehicle, settings, code_version=package_version())
+            prepared = prepare_log(tables, vehicle, settings)
         except CalibrationError as refusal:  # no window of normal flight: what kind of test, what it identifies
             try:
                 trim = static_trim(tables, vehicle, load_static_trim_settings(), refusal=str(refusal))
@@ -126,21 +132,41 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
             print(f"lrauv-fdd: error: {exc}", file=sys.stderr)
             failed += 1
             continue
-        summary = diagnosis.as_json()
-        held = summary["heldout"]
-        rmse = (held["pitch_rmse_deg_before"], held["pitch_rmse_deg_after"])
-        if not all(math.isfinite(value) for value in rmse):  # a NaN RMSE is never a result
-            print(f"lrauv-fdd: error: {path}: held-out pitch RMSE is not finite ({rmse[0]} -> {rmse[1]} deg): "
-                  "the simulation or the log holds non-finite values", file=sys.stderr)
-            failed += 1
+        key = (vehicle.name, tuple(str(f) for f in vehicle.files))
+        groups.setdefault(key, (vehicle, []))[1].append(prepared)
+        paths[prepared.data.mission] = str(path)
+    for vehicle, prepared in groups.values():
+        try:
+            diagnosed = calibrate_together(prepared, vehicle, settings, code_version=package_version())
+        except LrauvFddError as exc:
+            print(f"lrauv-fdd: error: {exc}", file=sys.stderr)
+            failed += len(prepared)
             continue
-        results.append(summary)
-        named = ", ".join(f"{c['name']} {c['estimate']:.3g} {c['unit']}" for c in summary["causes"]) or "nothing beyond noise"
-        print(f"{summary['mission']}: {summary['windows_used']} windows; causes: {named}; held-out pitch RMSE "
-              f"{held['pitch_rmse_deg_before']:.2f} -> {held['pitch_rmse_deg_after']:.2f} deg")
-        if args.report:
-            write_report(diagnosis, args.report)
-            calibration.write(args.report)
+        identified_file = None
+        for diagnosis, calibration in diagnosed:
+            summary = diagnosis.as_json()
+            held = summary["heldout"]
+            rmse = (held.get("pitch_rmse_deg_before", 0.0), held.get("pitch_rmse_deg_after", 0.0))
+            if not all(math.isfinite(value) for value in rmse):  # a NaN RMSE is never a result
+                print(f"lrauv-fdd: error: {paths.get(summary['mission'], summary['mission'])}: held-out pitch RMSE is not finite ({rmse[0]} -> "
+                      f"{rmse[1]} deg): the simulation or the log holds non-finite values", file=sys.stderr)
+                failed += 1
+                continue
+            results.append(summary)
+            named = ", ".join(f"{c['name']} {c['estimate']:.3g} {c['unit']}" for c in summary["causes"]) or "nothing beyond noise"
+            gain = (f"held-out pitch RMSE {held['pitch_rmse_deg_before']:.2f} -> {held['pitch_rmse_deg_after']:.2f} deg"
+                    if "pitch_rmse_deg_before" in held else "no window held out")
+            print(f"{summary['mission']}: {summary['windows_used']} windows; model {summary['adequacy']['verdict']}; "
+                  f"causes: {named}; {gain}")
+            if args.report:
+                args.report.mkdir(parents=True, exist_ok=True)
+                if diagnosis.structure is not None and identified_file is None:
+                    identified_file = write_identified_vehicle(
+                        diagnosis.structure, diagnosis.base_vehicle,
+                        args.report / f"{diagnosis.base_vehicle.name}.identified.yaml")
+                    print(f"{vehicle.name}: identified vehicle file {identified_file}")
+                write_report(diagnosis, args.report)
+                calibration.write(args.report)
     if args.json:
         write_json(results, args.json)
     return 2 if failed else 0

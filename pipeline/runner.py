@@ -50,9 +50,10 @@ from pipeline.classify.registry import ClassifierRun, load_model, log_classifier
 from pipeline.classify.residuals import mission_residuals
 from pipeline.classify.scoring import score_frame
 from pipeline.classify.settings import ClassifierSettings, load_classifier_settings
-from pipeline.diagnose import Diagnosis, diagnose_mission
+from pipeline.diagnose import Diagnosis, PreparedLog, diagnose_mission, diagnose_prepared
 from pipeline.errors import ArchiveError, LrauvFddError
 from pipeline.package import package_version
+from pipeline.structure_settings import StructureSettings, default_structure_path
 from pipeline.vehicle.config import VehicleConfig, default_vehicle_path, load_vehicle_config, vehicle_for
 
 
@@ -92,10 +93,21 @@ def calibrate(tables: MissionTables, vehicle: VehicleConfig, settings: Calibrati
     return diagnosis, diagnosis.calibration(code_version=code_version)
 
 
+def calibrate_together(logs: Sequence[PreparedLog], vehicle: VehicleConfig, settings: CalibrationSettings, *,
+                       code_version: str, structure: StructureSettings | None = None
+                       ) -> list[tuple[Diagnosis, Calibration]]:
+    """Diagnose prepared logs of one vehicle given together (`pipeline.diagnose.diagnose_prepared`): where
+    the vehicle file's model is not adequate, their structure is identified jointly; a log whose model is
+    adequate is diagnosed as by `calibrate`."""
+    diagnoses = diagnose_prepared(logs, vehicle, settings, structure)
+    return [(d, d.calibration(code_version=code_version)) for d in diagnoses]
+
+
 def residuals(tables: MissionTables, vehicle: VehicleConfig, calibration: Calibration,
               settings: CalibrationSettings, classifier: ClassifierSettings) -> pd.DataFrame:
     """The calibrated model simulated over the whole mission, and its residuals (`mission_residuals`)."""
-    return mission_residuals(tables, vehicle, calibration.extensions, settings, classifier=classifier)
+    return mission_residuals(tables, calibration.vehicle_model(vehicle), calibration.extensions, settings,
+                             classifier=classifier)
 
 
 @dataclass(frozen=True)
@@ -122,11 +134,12 @@ def pooled_classifier(training: pd.DataFrame, indicator_set: str, settings: Clas
 
 
 def calibration_key(tables: MissionTables, vehicle: VehicleConfig, settings_path: Path) -> str:
-    """Hex key of what a calibration depends on: the tables' content, the settings file, the vehicle files."""
+    """Hex key of what a calibration depends on: the tables' content, the settings file, the structural
+    catalogue and adequacy thresholds, the vehicle files."""
     digest = hashlib.sha256()
     for frame in (tables.state, tables.control):
         digest.update(pd.util.hash_pandas_object(frame, index=True).to_numpy().tobytes())
-    for path in (settings_path, *vehicle.files):
+    for path in (settings_path, default_structure_path(), *vehicle.files):
         digest.update(Path(path).read_bytes())
     return digest.hexdigest()[:16]
 

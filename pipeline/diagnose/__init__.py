@@ -1,36 +1,56 @@
-"""Calibration and diagnosis of one mission: show what the simulation gets wrong, name the cause, extend
+"""Calibration and diagnosis of missions: show what the simulation gets wrong, name the cause, extend
 the model, measure the gain.
 
-`diagnose_mission` runs the five steps on a mission's tables:
+`diagnose_missions` runs the steps on the tables of logs of one vehicle given together:
 
 1. baseline residuals against the regressors that tell the causes apart (`analysis`);
 2. greedy forward selection over the catalogue of extensions, scored by leave-one-window-out
    cross-validation with a stopping rule (`selection`);
 3. identifiability: causes that this mission's data cannot separate form equivalence classes;
-4. the selected extensions become the mission's calibrated model (`Diagnosis.calibration`);
-5. the gain on held-out windows, which neither the fit nor the selection saw.
+4. the adequacy verdict on the calibrated model (`adequacy`); where it is not adequate, the model's
+   structure is identified from those logs together (`structure`) and steps 2–4 run again on that model;
+5. the selected extensions (and the identified structure, if any) become the mission's calibrated model
+   (`Diagnosis.calibration`);
+6. the gain on held-out windows, which neither the fit nor the selection saw.
+
+A log whose vehicle file's model is adequate is diagnosed exactly as on its own (`diagnose_mission`).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
 from pipeline.archive.grid import MissionTables
-from pipeline.calibrate import WindowProblem, select_windows
+from pipeline.calibrate import WindowProblem, WindowSelection, select_windows
 from pipeline.calibration import CalibratedCause, Calibration
 from pipeline.calibration_settings import CalibrationSettings
+from pipeline.diagnose.adequacy import (
+    ADEQUATE,
+    INADEQUATE,
+    STRUCTURE_IDENTIFIED,
+    Adequacy,
+    AdequacyEvidence,
+    adequacy_evidence,
+)
 from pipeline.diagnose.analysis import WindowResiduals, independence, window_residuals
-from pipeline.diagnose.selection import Cause, SelectionStep, forward_selection
-from pipeline.mission_data import mission_data
+from pipeline.diagnose.selection import Cause, Selection, SelectionStep, forward_selection
+from pipeline.diagnose.structure import LogWindows, StructureIdentification, identify_structure
+from pipeline.mission_data import MissionData, mission_data
+from pipeline.structure_settings import StructureSettings, load_structure_settings
 from pipeline.vehicle.config import VehicleConfig
 from pipeline.vehicle.extensions import EXTENSION_NAMES, NEUTRAL, ModelExtensions
 
 
 @dataclass(frozen=True)
 class Diagnosis:
-    """Everything the diagnosis found for one mission (see `as_json` for the output contract)."""
+    """Everything the diagnosis found for one mission (see `as_json` for the output contract).
+
+    ``base_vehicle`` is the vehicle file's model; ``vehicle`` the model the causes are on: the same, or the
+    one with its structure identified (``structure``). ``heldout_before``/``heldout_after`` are ``None``
+    when no window was held out (the gain cannot then be measured, and is not pretended).
+    """
 
     mission: str
     vehicle: VehicleConfig
@@ -43,14 +63,21 @@ class Diagnosis:
     equivalence_classes: tuple[tuple[str, ...], ...]
     separating_advice: Mapping[str, str]
     extensions: ModelExtensions
-    heldout_before: WindowResiduals
-    heldout_after: WindowResiduals
+    heldout_before: WindowResiduals | None
+    heldout_after: WindowResiduals | None
+    adequacy: Adequacy
+    base_vehicle: VehicleConfig
+    at_bound: tuple[Cause, ...] = ()
+    structure: StructureIdentification | None = None
     correlations: Mapping[str, float] = field(default_factory=dict)
 
     def calibration(self, *, code_version: str) -> Calibration:
-        """The mission's calibrated model: every extension's value and the named causes' intervals."""
+        """The mission's calibrated model: every extension's value, the named causes' intervals and, when the
+        structure was identified, the identified coefficients (on the vehicle file it extends)."""
         causes = tuple(CalibratedCause(c.name, c.ci95) for c in self.causes)
-        return Calibration.create(self.mission, self.vehicle, self.extensions, causes, code_version=code_version)
+        structure = {e.name: e.estimate for e in self.structure.estimates} if self.structure is not None else {}
+        return Calibration.create(self.mission, self.base_vehicle, self.extensions, causes,
+                                  code_version=code_version, structure=structure)
 
     @property
     def baseline_bias_deg(self) -> float:
@@ -58,19 +85,31 @@ class Diagnosis:
 
     def as_json(self) -> dict[str, Any]:
         before, after = self.heldout_before, self.heldout_after
+        heldout: dict[str, Any] = {"windows": self.heldout_windows}
+        if before is not None and after is not None:
+            heldout.update({"pitch_rmse_deg_before": before.pitch_rmse_deg, "pitch_rmse_deg_after": after.pitch_rmse_deg,
+                            "max_abs_error_deg_before": before.pitch_max_abs_deg,
+                            "max_abs_error_deg_after": after.pitch_max_abs_deg,
+                            "independence_before": independence(before), "independence_after": independence(after)})
+        structure = self.structure
         return {
             "mission": self.mission,
             "windows_used": self.fit_windows + self.heldout_windows,
+            "adequacy": self.adequacy.as_json(),
             "baseline": {"pitch_rmse_deg": self.baseline_residuals.pitch_rmse_deg,
                          "depth_rate_rmse_m_s": self.baseline_residuals.depth_rate_rmse},
+            "structure": [e.as_json() for e in structure.estimates] if structure else [],
+            "structure_identifiability": ({"logs": list(structure.logs),
+                                           "singular_values": list(structure.singular_values),
+                                           "determined": [dict(d) for d in structure.determined],
+                                           "equivalence_classes": [list(c) for c in structure.equivalence_classes],
+                                           "separating_data": dict(structure.separating_advice)}
+                                          if structure else None),
             "causes": [c.as_json() for c in self.causes],
+            "at_bound": [c.as_json() for c in self.at_bound],
             "equivalence_classes": [list(members) for members in self.equivalence_classes],
             "parameters": self.extensions.in_units(),
-            "heldout": {"windows": self.heldout_windows,
-                        "pitch_rmse_deg_before": before.pitch_rmse_deg, "pitch_rmse_deg_after": after.pitch_rmse_deg,
-                        "max_abs_error_deg_before": before.pitch_max_abs_deg,
-                        "max_abs_error_deg_after": after.pitch_max_abs_deg,
-                        "independence_before": independence(before), "independence_after": independence(after)},
+            "heldout": heldout,
         }
 
 
@@ -78,28 +117,120 @@ def _values(problem: WindowProblem, extensions: ModelExtensions) -> np.ndarray:
     return np.array([getattr(extensions, n) for n in problem.names], dtype=float)
 
 
-def diagnose_mission(tables: MissionTables, vehicle: VehicleConfig, settings: CalibrationSettings) -> Diagnosis:
-    """Calibrate and diagnose one mission from its state and control tables."""
-    data = mission_data(tables, vehicle, settings)
-    windows = select_windows(data, settings)
+@dataclass(frozen=True)
+class _Calibrated:
+    """One log calibrated on one model: the selection, its held-out residuals and the adequacy evidence."""
+
+    vehicle: VehicleConfig
+    selection: Selection
+    heldout: WindowResiduals | None
+    evidence: AdequacyEvidence | None
+    failed: tuple[str, ...]
+
+
+def _calibrate(vehicle: VehicleConfig, data: MissionData, windows: WindowSelection, settings: CalibrationSettings,
+               structure: StructureSettings, identified: StructureIdentification | None = None) -> _Calibrated:
+    """The catalogue on ``vehicle``; a structural coefficient of ``identified`` at its bound is evidence too."""
     selection = forward_selection(vehicle, data, windows.fit_starts, windows.length, settings)
-    final = selection.final.fit.extensions()
+    if not windows.heldout_starts.size:
+        return _Calibrated(vehicle, selection, None, None, ("no window held out: adequacy cannot be shown",))
+    problem = WindowProblem(vehicle, data, windows.heldout_starts, windows.length, EXTENSION_NAMES, settings)
+    heldout = window_residuals(problem, _values(problem, selection.final.fit.extensions()))
+    bounded = [c.name for c in selection.at_bound]
+    bounded += [e.name for e in identified.estimates if e.at_bound] if identified is not None else []
+    evidence = adequacy_evidence(heldout, data.noise_pitch, selection.final.cv, tuple(bounded),
+                                 structure.adequacy.ljung_box_lags)
+    return _Calibrated(vehicle, selection, heldout, evidence, evidence.failures(structure.adequacy))
+
+
+@dataclass(frozen=True)
+class PreparedLog:
+    """One log ready for diagnosis: its data as calibration sees them and its windows."""
+
+    data: MissionData
+    windows: WindowSelection
+
+
+def prepare_log(tables: MissionTables, vehicle: VehicleConfig, settings: CalibrationSettings) -> PreparedLog:
+    """A log's data and windows; a log without a window of normal flight is a `CalibrationError`."""
+    data = mission_data(tables, vehicle, settings)
+    return PreparedLog(data, select_windows(data, settings))
+
+
+def structure_windows(prepared: PreparedLog, structure: StructureSettings) -> LogWindows:
+    """The log's fitted windows that enter the structural fit: at most ``fit.max_windows_per_log``, evenly
+    spread over the log (the catalogue afterwards fits on all of them)."""
+    starts = prepared.windows.fit_starts
+    cap = structure.fit.max_windows_per_log
+    if starts.size > cap:
+        starts = starts[np.linspace(0, starts.size - 1, cap).round().astype(int)]
+    return LogWindows(prepared.data, starts, prepared.windows.length)
+
+
+def diagnose_missions(tables: Sequence[MissionTables], vehicle: VehicleConfig, settings: CalibrationSettings,
+                      structure: StructureSettings | None = None) -> list[Diagnosis]:
+    """Calibrate and diagnose logs of one vehicle given together (see `diagnose_prepared`)."""
+    return diagnose_prepared([prepare_log(t, vehicle, settings) for t in tables], vehicle, settings, structure)
+
+
+def diagnose_prepared(prepared: Sequence[PreparedLog], vehicle: VehicleConfig, settings: CalibrationSettings,
+                      structure: StructureSettings | None = None) -> list[Diagnosis]:
+    """Calibrate and diagnose prepared logs of one vehicle given together.
+
+    Every log is first calibrated on ``vehicle``; where that model is not adequate (`adequacy`) and held-out
+    windows can show it, the structure is identified jointly from those logs (`structure`) and they are
+    calibrated again on the identified model. The caller groups logs by vehicle: logs of different vehicles
+    must never be given together.
+    """
+    structure = structure if structure is not None else load_structure_settings()
+    first = [_calibrate(vehicle, p.data, p.windows, settings, structure) for p in prepared]
+    failing = [i for i, c in enumerate(first) if c.failed and c.evidence is not None]
+    identification, second = None, {}
+    if failing:
+        identification = identify_structure(vehicle, [structure_windows(prepared[i], structure) for i in failing],
+                                            settings, structure)
+        second = {i: _calibrate(identification.vehicle, prepared[i].data, prepared[i].windows, settings, structure,
+                                identification) for i in failing}
+    out = []
+    for i, p in enumerate(prepared):
+        before, after = first[i], second.get(i)
+        if after is None:
+            adequacy = Adequacy(INADEQUATE if before.failed else ADEQUATE, before.evidence, before.failed)
+        else:
+            adequacy = Adequacy(INADEQUATE if after.failed else STRUCTURE_IDENTIFIED, after.evidence, after.failed,
+                                before.evidence, before.failed)
+        out.append(_diagnosis(vehicle, p.data, p.windows, settings, after or before, adequacy,
+                              identification if after is not None else None))
+    return out
+
+
+def _diagnosis(base: VehicleConfig, data: MissionData, windows: WindowSelection, settings: CalibrationSettings,
+               final: _Calibrated, adequacy: Adequacy, structure: StructureIdentification | None) -> Diagnosis:
+    selection = final.selection
     # Residuals are evaluated with every extension as a named input, so both models share one problem.
-    evaluate = lambda starts: WindowProblem(vehicle, data, starts, windows.length, EXTENSION_NAMES, settings)  # noqa: E731
     every = np.sort(np.concatenate([windows.fit_starts, windows.heldout_starts]))
-    baseline_problem = evaluate(every)
-    heldout_starts = windows.heldout_starts if windows.heldout_starts.size else windows.fit_starts
-    heldout_problem = evaluate(heldout_starts)
+    baseline_problem = WindowProblem(base, data, every, windows.length, EXTENSION_NAMES, settings)
+    before = None
+    if windows.heldout_starts.size:
+        heldout_problem = WindowProblem(base, data, windows.heldout_starts, windows.length, EXTENSION_NAMES, settings)
+        before = window_residuals(heldout_problem, _values(heldout_problem, NEUTRAL))
     return Diagnosis(
-        mission=data.mission, vehicle=vehicle, fit_windows=int(windows.fit_starts.size),
+        mission=data.mission, vehicle=final.vehicle, fit_windows=int(windows.fit_starts.size),
         heldout_windows=int(windows.heldout_starts.size), rejected=windows.rejected,
         baseline_residuals=window_residuals(baseline_problem, _values(baseline_problem, NEUTRAL)),
         causes=selection.causes, steps=selection.steps, equivalence_classes=selection.equivalence_classes,
-        separating_advice=selection.separating_advice, extensions=final,
-        heldout_before=window_residuals(heldout_problem, _values(heldout_problem, NEUTRAL)),
-        heldout_after=window_residuals(heldout_problem, _values(heldout_problem, final)),
-        correlations=selection.correlations,
+        separating_advice=selection.separating_advice, extensions=selection.final.fit.extensions(),
+        heldout_before=before, heldout_after=final.heldout, adequacy=adequacy, base_vehicle=base,
+        at_bound=selection.at_bound, structure=structure, correlations=selection.correlations,
     )
 
 
-__all__ = ["Diagnosis", "diagnose_mission"]
+def diagnose_mission(tables: MissionTables, vehicle: VehicleConfig, settings: CalibrationSettings,
+                     structure: StructureSettings | None = None) -> Diagnosis:
+    """Calibrate and diagnose one mission from its state and control tables (`diagnose_missions` of one)."""
+    (diagnosis,) = diagnose_missions([tables], vehicle, settings, structure)
+    return diagnosis
+
+
+__all__ = ["Diagnosis", "PreparedLog", "diagnose_mission", "diagnose_missions", "diagnose_prepared", "prepare_log",
+           "structure_windows"]

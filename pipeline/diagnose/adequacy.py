@@ -2,7 +2,7 @@
 
 A diagnosis names causes from a catalogue; that is meaningful only if the catalogue, fitted, explains the
 data. Four checks, each on data the fit did not see or on the fit's own honesty (the residual checks of
-system identification toolboxes, Ljung 1999 §16.6; `shared/notes/diagnosis-methods.md`):
+system identification toolboxes, L. Ljung, *System Identification: Theory for the User*, 2nd ed., 1999, §16.6):
 
 - whiteness of the held-out pitch residual: the Ljung–Box statistic Q = n(n+2) Σₖ ρₖ²/(n−k) over
   ``ljung_box_lags`` lags of each held-out window (Ljung & Box 1978). Open-loop output-error residuals are
@@ -21,13 +21,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Mapping
-
 import numpy as np
 from scipy import stats
 
 from pipeline.diagnose.analysis import WindowResiduals
 from pipeline.diagnose.selection import CrossValidation
+from pipeline.structure_settings import AdequacySettings
 
 ADEQUATE, STRUCTURE_IDENTIFIED, INADEQUATE = "adequate", "structure identified", "inadequate"
 
@@ -64,20 +63,20 @@ class AdequacyEvidence:
     def cv_to_in_sample(self) -> float:
         return self.cv_pitch_rmse_deg / self.in_sample_pitch_rmse_deg if self.in_sample_pitch_rmse_deg > 0 else 1.0
 
-    def failures(self, thresholds: Mapping[str, float]) -> tuple[str, ...]:
+    def failures(self, thresholds: AdequacySettings) -> tuple[str, ...]:
         """The checks this evidence fails, in words."""
         failed = []
-        if self.ljung_box_q_per_lag > thresholds["max_ljung_box_q_per_lag"]:
+        if self.ljung_box_q_per_lag > thresholds.max_ljung_box_q_per_lag:
             failed.append(f"held-out residual not white (Ljung-Box Q per lag {self.ljung_box_q_per_lag:.1f} > "
-                          f"{thresholds['max_ljung_box_q_per_lag']:g})")
-        if self.rmse_to_noise > thresholds["max_rmse_to_noise"]:
+                          f"{thresholds.max_ljung_box_q_per_lag:g})")
+        if self.rmse_to_noise > thresholds.max_rmse_to_noise:
             failed.append(f"held-out pitch RMSE {self.heldout_pitch_rmse_deg:.3g} deg is {self.rmse_to_noise:.1f}x "
-                          f"the log's noise floor (> {thresholds['max_rmse_to_noise']:g}x)")
+                          f"the log's noise floor (> {thresholds.max_rmse_to_noise:g}x)")
         if self.at_bound:
             failed.append(f"estimates at a bound: {', '.join(self.at_bound)}")
-        if self.cv_to_in_sample > thresholds["max_cv_to_in_sample"]:
+        if self.cv_to_in_sample > thresholds.max_cv_to_in_sample:
             failed.append(f"cross-validated RMSE {self.cv_to_in_sample:.2f}x the in-sample one "
-                          f"(> {thresholds['max_cv_to_in_sample']:g}x)")
+                          f"(> {thresholds.max_cv_to_in_sample:g}x)")
         return tuple(failed)
 
     def as_json(self) -> dict:

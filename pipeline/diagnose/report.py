@@ -73,21 +73,48 @@ def _save(fig: plt.Figure, path: Path) -> None:
 
 def markdown(diagnosis: "Diagnosis", figures: dict[str, str]) -> str:
     d = diagnosis.as_json()
-    lines = [f"# Diagnosis of {d['mission']}", "",
+    lines = [f"# Diagnosis of {d['mission']}", "", diagnosis.adequacy.sentence(), "",
              f"Windows of normal flight used: {d['windows_used']} ({diagnosis.fit_windows} fitted, "
              f"{diagnosis.heldout_windows} held out); rejected: {dict(diagnosis.rejected) or 'none'}.", "",
              "## What the baseline model gets wrong", "",
              f"- pitch residual RMS {d['baseline']['pitch_rmse_deg']:.2f} deg, bias {diagnosis.baseline_bias_deg:+.2f} deg",
              f"- depth-rate residual RMS {d['baseline']['depth_rate_rmse_m_s']:.3f} m/s", "",
              f"![residual against regressors]({figures['regressors']})", "",
-             "## Causes named", ""]
+             "## Adequacy of the model", "",
+             "| evidence | " + ("vehicle file's model | identified structure |" if diagnosis.adequacy.before_structure
+                                else "value |"), "|---|---|" + ("---|" if diagnosis.adequacy.before_structure else "")]
+    evidence = [e for e in (diagnosis.adequacy.before_structure, diagnosis.adequacy.evidence) if e is not None]
+    for key, label in (("ljung_box_q_per_lag", "Ljung-Box Q per lag (held out)"), ("ljung_box_p", "Ljung-Box p"),
+                       ("heldout_pitch_rmse_deg", "held-out pitch RMSE [deg]"), ("noise_floor_deg", "noise floor [deg]"),
+                       ("rmse_to_noise", "RMSE / noise floor"), ("cv_to_in_sample", "CV / in-sample RMSE"),
+                       ("at_bound", "estimates at a bound")):
+        cells = [", ".join(e.as_json()[key]) or "none" if key == "at_bound" else f"{e.as_json()[key]:.3g}" for e in evidence]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    if diagnosis.structure is not None:
+        ident = d["structure_identifiability"]
+        lines += ["", f"## Structure identified from {', '.join(ident['logs'])}", "",
+                  "| coefficient | estimate | 95 % interval | prior (centre ± s.d.) |", "|---|---|---|---|"]
+        for e in d["structure"]:
+            flag = " (clipped)" if e["ci95_clipped"] else ""
+            bound = " **at a bound**" if e["at_bound"] else ""
+            lines.append(f"| `{e['name']}` | {e['estimate']:.4g} {e['unit']}{bound} | [{e['ci95'][0]:.4g}, "
+                         f"{e['ci95'][1]:.4g}]{flag} | {e['prior']['centre']:.4g} ± {e['prior']['sd']:.3g} |")
+        lines += ["", f"Directions the data determine (prior-scaled singular value ≥ the configured ratio): "
+                      f"{len(ident['determined'])}."]
+        for members, advice in ident["separating_data"].items():
+            lines.append(f"- not told apart: {members}; would be separated by {advice}")
+    lines += ["", "## Causes named", ""]
     if d["causes"]:
         lines += ["| cause | estimate | 95 % interval | CV gain in pitch RMSE [deg] |", "|---|---|---|---|"]
         for c in d["causes"]:
+            flag = " (clipped at a bound)" if c["ci95_clipped"] else ""
             lines.append(f"| `{c['name']}` | {c['estimate']:.4g} {c['unit']} | [{c['ci95'][0]:.4g}, "
-                         f"{c['ci95'][1]:.4g}] | {c['cv_gain_pitch_rmse_deg']:.3f} |")
+                         f"{c['ci95'][1]:.4g}]{flag} | {c['cv_gain_pitch_rmse_deg']:.3f} |")
     else:
         lines.append("Nothing beyond noise: no extension reduces the cross-validated error consistently.")
+    for c in d["at_bound"]:
+        lines.append(f"- `{c['name']}` was selected but sits at its bound ({c['estimate']:.4g} {c['unit']}): "
+                     "evidence that the catalogue cannot explain the data, not a cause.")
     lines += ["", "Selection rounds (leave-one-window-out, blocked by window):", ""]
     lines += [f"- {s.candidate}: CV pitch RMSE {s.cv_pitch_rmse_deg:.3f} deg, t = {s.t_statistic:.1f}, "
               f"relative gain {s.relative_gain:.1%} — {('removed' if s.candidate.startswith('-') else 'kept') if s.accepted else 'stopped'}" for s in diagnosis.steps]
@@ -98,8 +125,11 @@ def markdown(diagnosis: "Diagnosis", figures: dict[str, str]) -> str:
             lines.append(f"- {' ~ '.join(members)}: would be separated by "
                          f"{diagnosis.separating_advice.get(key, 'more varied manoeuvres')}")
     h = d["heldout"]
-    lines += ["", "## Gain on held-out windows", "",
-              f"- pitch RMSE {h['pitch_rmse_deg_before']:.2f} → {h['pitch_rmse_deg_after']:.2f} deg; "
+    lines += ["", "## Gain on held-out windows", ""]
+    if "pitch_rmse_deg_before" not in h:
+        lines += ["No window was held out: the gain cannot be measured on data the fit did not see.", ""]
+        return "\n".join(lines)
+    lines += [f"- pitch RMSE {h['pitch_rmse_deg_before']:.2f} → {h['pitch_rmse_deg_after']:.2f} deg; "
               f"max |error| {h['max_abs_error_deg_before']:.2f} → {h['max_abs_error_deg_after']:.2f} deg",
               f"- residual lag-1 autocorrelation {h['independence_before']['lag1_autocorrelation']:.3f} → "
               f"{h['independence_after']['lag1_autocorrelation']:.3f}; max |residual-elevator cross-correlation| "
@@ -116,8 +146,9 @@ def write_report(diagnosis: "Diagnosis", report_dir: Path) -> Path:
     figures = {"regressors": f"{stem}.regressors.png", "heldout": f"{stem}.heldout.png", "xcorr": f"{stem}.xcorr.png"}
     regressor_figure(diagnosis.baseline_residuals, report_dir / figures["regressors"],
                      f"{stem}: baseline pitch residual (observed - simulated)")
-    residual_figure(diagnosis.heldout_before, diagnosis.heldout_after, report_dir / figures["heldout"])
-    cross_correlation_figure(diagnosis.heldout_before, diagnosis.heldout_after, report_dir / figures["xcorr"])
+    if diagnosis.heldout_before is not None and diagnosis.heldout_after is not None:
+        residual_figure(diagnosis.heldout_before, diagnosis.heldout_after, report_dir / figures["heldout"])
+        cross_correlation_figure(diagnosis.heldout_before, diagnosis.heldout_after, report_dir / figures["xcorr"])
     path = report_dir / f"{stem}.md"
     with atomic_path(path) as tmp:
         tmp.write_text(markdown(diagnosis, figures))

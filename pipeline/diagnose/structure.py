@@ -37,84 +37,13 @@ import numpy as np
 import yaml
 
 from pipeline.atomic import atomic_path
-from pipeline.calibrate import (
-    EXTENSION_NAMES,
-    CalibrationSettings,
-    FitResult,
-    FreeCoefficient,
-    MissionData,
-    WindowProblem,
-    fit,
-)
+from pipeline.calibrate import FitResult, FreeCoefficient, WindowProblem, fit
+from pipeline.calibration_settings import CalibrationSettings
 from pipeline.diagnose.selection import estimates_at_bound, jackknife_interval, lowo_steps
-from pipeline.errors import ConfigError
-from pipeline.vehicle.config import COEFFICIENT_NAMES, VehicleConfig
-from pipeline.yaml_file import read_yaml_mapping
-
-
-@dataclass(frozen=True)
-class CoefficientPrior:
-    """One structural coefficient: its free-parameter step and bounds, its prior spread and the source."""
-
-    free: FreeCoefficient
-    prior_sd: float
-    source: str
-
-    @property
-    def name(self) -> str:
-        return self.free.name
-
-
-@dataclass(frozen=True)
-class StructureSettings:
-    """The contents of ``configs/structure.yaml`` (see that file for each meaning and source)."""
-
-    coefficients: tuple[CoefficientPrior, ...]
-    effect_prior_sd: Mapping[str, float]
-    determined_ratio: float
-    equivalence_correlation: float
-    separating_data: Mapping[str, str]
-    adequacy: Mapping[str, float]
-    path: Path
-
-
-def default_structure_path() -> Path:
-    return Path(__file__).resolve().parents[2] / "configs" / "structure.yaml"
-
-
-def _positive(path: Path, key: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
-        raise ConfigError(path, f"{key}: expected a positive number, got {value!r}")
-    return float(value)
-
-
-def load_structure_settings(path: str | Path | None = None) -> StructureSettings:
-    """Read the structural catalogue; an unknown coefficient or a bad prior is a one-line `ConfigError`."""
-    path = Path(path) if path is not None else default_structure_path()
-    data = read_yaml_mapping(path)
-    for section in ("coefficients", "effect_prior_sd", "identifiability", "adequacy"):
-        if not isinstance(data.get(section), dict):
-            raise ConfigError(path, f"{section}: missing section")
-    priors = []
-    for name, entry in data["coefficients"].items():
-        if name not in COEFFICIENT_NAMES:
-            raise ConfigError(path, f"coefficients.{name}: not a vehicle coefficient")
-        bounds = entry.get("bounds") if isinstance(entry, dict) else None
-        if not (isinstance(bounds, list) and len(bounds) == 2 and bounds[0] < bounds[1]):
-            raise ConfigError(path, f"coefficients.{name}.bounds: expected [low, high] with low < high")
-        free = FreeCoefficient(name, _positive(path, f"coefficients.{name}.step", entry.get("step")),
-                               float(bounds[0]), float(bounds[1]))
-        priors.append(CoefficientPrior(free, _positive(path, f"coefficients.{name}.prior_sd", entry.get("prior_sd")),
-                                       str(entry.get("source", ""))))
-    effects = {}
-    for name in EXTENSION_NAMES:
-        effects[name] = _positive(path, f"effect_prior_sd.{name}", data["effect_prior_sd"].get(name))
-    ident = data["identifiability"]
-    return StructureSettings(tuple(priors), effects, _positive(path, "identifiability.determined_ratio",
-                                                               ident.get("determined_ratio")),
-                             _positive(path, "identifiability.equivalence_correlation",
-                                       ident.get("equivalence_correlation")),
-                             data.get("separating_data") or {}, data["adequacy"], path)
+from pipeline.mission_data import MissionData
+from pipeline.structure_settings import StructureSettings
+from pipeline.vehicle.config import VehicleConfig
+from pipeline.vehicle.extensions import EXTENSION_NAMES
 
 
 @dataclass(frozen=True)
@@ -135,7 +64,7 @@ class JointProblem:
 
     def __init__(self, vehicle: VehicleConfig, logs: Sequence[LogWindows], settings: CalibrationSettings,
                  structure: StructureSettings) -> None:
-        free = [c.free for c in structure.coefficients]
+        free = [FreeCoefficient(c.name, c.step, c.lower, c.upper) for c in structure.coefficients]
         self.settings = settings
         self.problems = [WindowProblem(vehicle, log.data, log.starts, log.length, EXTENSION_NAMES, settings,
                                        coefficients=free) for log in logs]
@@ -247,7 +176,7 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
                        structure: StructureSettings) -> StructureIdentification:
     """MAP fit of the structural coefficients shared by ``logs`` (see the module docstring)."""
     problem = JointProblem(vehicle, logs, settings, structure)
-    result = fit(problem, problem.neutral, starts=1)
+    result = fit(problem, problem.neutral, starts=1, max_nfev=structure.fit.max_nfev)
     residual, jacobian = problem.residual_and_jacobian(result.values)
     laplace_sd, correlation, singular, vt = _laplace_sd(jacobian, problem.data_rows, problem.prior_sd)
     steps = lowo_steps(jacobian, residual, problem.rows, result.values, problem.lower, problem.upper)
@@ -255,10 +184,10 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     estimates = []
     for i, prior in enumerate(structure.coefficients):
         value = float(result.values[i])
-        low, high = jackknife_interval(result.values[i] + steps[:, i], value)
+        low, high = jackknife_interval(value + steps[:, i], value)
         half = max(high - value, 1.96 * float(laplace_sd[i]))
         low, high = value - half, value + half
-        lower, upper = problem.lower[i], problem.upper[i]
+        lower, upper = float(problem.lower[i]), float(problem.upper[i])
         estimates.append(StructureEstimate(prior.name, value, vehicle.units.get(prior.name, ""),
                                            (max(low, lower), min(high, upper)), (float(problem.neutral[i]),
                                                                                  prior.prior_sd),
@@ -268,8 +197,8 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
                                                                              s + (k + 1) * len(EXTENSION_NAMES)])))
                for k, log in enumerate(logs)}
     determined = tuple({name: float(weight) for name, weight in zip(problem.names, row) if abs(weight) >= 0.2}
-                       for value, row in zip(singular, vt) if value >= structure.determined_ratio)
-    classes = [c for c in _classes(problem.names, correlation, structure.equivalence_correlation)
+                       for value, row in zip(singular, vt) if value >= structure.identifiability.determined_ratio)
+    classes = [c for c in _classes(problem.names, correlation, structure.identifiability.equivalence_correlation)
                if any(name in problem.structure_names for name in c)]
     advice = {" ~ ".join(c): "; ".join(dict.fromkeys(structure.separating_data.get(_short(n), "more varied manoeuvres")
                                                      for n in c)) for c in classes}
@@ -297,5 +226,5 @@ def write_identified_vehicle(identification: StructureIdentification, base: Vehi
     return path
 
 
-__all__ = ["CoefficientPrior", "JointProblem", "LogWindows", "StructureEstimate", "StructureIdentification",
-           "StructureSettings", "identify_structure", "load_structure_settings", "write_identified_vehicle"]
+__all__ = ["JointProblem", "LogWindows", "StructureEstimate", "StructureIdentification", "identify_structure",
+           "write_identified_vehicle"]
