@@ -1,0 +1,55 @@
+"""Adequacy verdict on the first plant, and honest selection statistics at a bound."""
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pipeline.calibrate import WindowProblem, fit, load_calibration_settings, mission_data, select_windows
+from pipeline.diagnose.adequacy import ljung_box
+from pipeline.diagnose.selection import cross_validate, estimates_at_bound
+from pipeline.vehicle.extensions import ModelExtensions
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from hidden import BASE_SEED, describe, draw_size, synthesise_and_diagnose  # noqa: E402
+from open_loop import open_loop_tables  # noqa: E402
+
+
+def test_first_plant_mission_is_adequate_and_its_structure_is_left_alone(tethys, tmp_path):
+    rng = np.random.default_rng(BASE_SEED + 300)
+    name = str(rng.choice(["elevator_offset", "cg_x_offset", "elevator_lag", "lift_slope_scale", "pitch_damping_scale"]))
+    effects = {name: draw_size(name, rng)}
+    result = synthesise_and_diagnose(tethys, effects, 3.0, BASE_SEED + 300, tmp_path)
+    context = describe(BASE_SEED + 300, effects, result)
+    assert result["adequacy"]["verdict"] == "adequate", f"{context}; {result['adequacy']}"
+    assert result["structure"] == [] and result["structure_identifiability"] is None, context
+    assert result["at_bound"] == [], context
+
+
+def test_bounded_leave_one_window_out_refits_stay_feasible_and_never_beat_the_fit(tethys):
+    """An effect beyond its bound: the fit sits on the bound, and every refit without a window stays in the
+    box; a left-out window's error is not below its in-sample error."""
+    settings = load_calibration_settings()
+    rng = np.random.default_rng(BASE_SEED + 301)
+    truth = float(rng.uniform(1.5, 2.5))
+    tables = open_loop_tables(tethys, ModelExtensions(lift_slope_scale=truth), 1.0, seed=int(rng.integers(1000)))
+    narrow = replace(settings, bounds={**settings.bounds, "lift_slope_scale": (0.5, 0.8 * truth)})
+    data = mission_data(tables, tethys, narrow)
+    windows = select_windows(data, narrow)
+    problem = WindowProblem(tethys, data, windows.fit_starts, windows.length, ["lift_slope_scale"], narrow)
+    result = fit(problem)
+    assert estimates_at_bound(problem, result.values).all(), f"truth {truth}, fit {result.values}"
+    residual, jacobian = problem.residual_and_jacobian(result.values)
+    cv = cross_validate(problem, result.values, residual, jacobian)
+    assert np.all(cv.replicates >= problem.lower) and np.all(cv.replicates <= problem.upper)
+    assert np.all(cv.window_pitch_error >= cv.window_pitch_fit_error * (1 - 1e-9))
+    assert cv.pitch_rmse_deg >= cv.in_sample_pitch_rmse_deg * (1 - 1e-9)
+
+
+def test_ljung_box_tells_white_noise_from_a_smooth_residual():
+    rng = np.random.default_rng(BASE_SEED + 302)
+    q_white, p_white = ljung_box(rng.normal(size=400), 10)
+    q_smooth, p_smooth = ljung_box(np.cumsum(rng.normal(size=400)), 10)
+    assert p_white > 1e-3 and p_smooth < 1e-10 and q_smooth > 10 * q_white

@@ -1,0 +1,64 @@
+"""Structural identification on data from a vehicle our model does not describe: the Gazebo Tethys flown by
+MBARI's LRAUV application (tests/data/lrauv-app-csv, osrf/lrauv), from the default tethys.yaml with no edits."""
+import json
+from pathlib import Path
+
+import pytest
+
+from pipeline.cli import main
+from pipeline.diagnose.structure import load_structure_settings
+from pipeline.errors import ConfigError
+from pipeline.vehicle.config import load_vehicle_config
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "lrauv-app-csv" / "testYoYoCircle"
+
+
+@pytest.fixture(scope="module")
+def gazebo(tmp_path_factory):
+    out = tmp_path_factory.mktemp("gazebo")
+    logs = sorted(DATA.glob("*.csv"))
+    assert main(["diagnose", *map(str, logs), "--json", str(out / "d.json"), "--report", str(out / "report")]) == 0
+    return json.loads((out / "d.json").read_text()), out / "report"
+
+
+def test_gazebo_runs_are_fitted_from_the_default_file_and_the_model_is_not_called_adequate(gazebo, tethys):
+    results, _ = gazebo
+    assert len(results) == 2
+    for result in results:
+        assert result["adequacy"]["verdict"] != "adequate"
+        assert result["adequacy"]["failed_before_structure"]
+        assert result["heldout"]["pitch_rmse_deg_after"] < 1.5
+        assert result["heldout"]["pitch_rmse_deg_before"] > 10.0
+        assert {"mission", "windows_used", "baseline", "causes", "equivalence_classes", "parameters",
+                "heldout"} <= set(result)
+
+
+def test_munk_moment_is_identified_far_below_the_default(gazebo, tethys):
+    results, _ = gazebo
+    default = tethys.coefficients.Muw
+    for result in results:
+        muw = next(e for e in result["structure"] if e["name"] == "Muw")
+        classes = result["structure_identifiability"]["equivalence_classes"]
+        assert not any("Muw" in c for c in classes)  # determined on its own, not only as a combination
+        assert muw["ci95"][1] < 0.25 * default and muw["prior"]["centre"] == default
+        assert {"name", "estimate", "unit", "ci95", "prior"} <= set(muw)
+
+
+def test_identified_vehicle_file_reads_back_with_its_sources(gazebo, tethys):
+    results, report = gazebo
+    vehicle = load_vehicle_config(report / "tethys.identified.yaml")
+    assert vehicle.files[0] == tethys.files[-1]
+    for entry in results[0]["structure"]:
+        assert getattr(vehicle.coefficients, entry["name"]) == pytest.approx(entry["estimate"], rel=1e-12)
+        assert "identified from" in vehicle.sources[entry["name"]] and results[0]["mission"] in vehicle.sources[entry["name"]]
+    markdown = (report / f"{results[0]['mission']}.md").read_text().splitlines()
+    assert markdown[2].startswith("The model does not describe this vehicle") or markdown[2].startswith(
+        "The vehicle file's model does not describe")
+
+
+def test_bad_structure_catalogue_is_one_line(tmp_path):
+    path = tmp_path / "structure.yaml"
+    path.write_text("coefficients: {Mfoo: {prior_sd: 1, bounds: [0, 1], step: 0.1}}\neffect_prior_sd: {}\n"
+                    "identifiability: {}\nadequacy: {}\n")
+    with pytest.raises(ConfigError, match=r"structure\.yaml: coefficients\.Mfoo: not a vehicle coefficient"):
+        load_structure_settings(path)
