@@ -62,7 +62,7 @@ coefficients:
     prior_sd: 0.002
     bounds: [-0.02, 0.02]
     step: 0.00005
-    source: "trim ballasting: a 2 mm error in x_G is a 14 deg pitch change at 1 m/s (notes), larger than any trimmed vehicle shows"
+    source: "trim ballasting: 0.9 mm of x_G moves trim pitch 7.5 deg (notes), so 2 mm (17 deg) is more than any trimmed vehicle shows"
   drop_weight_mass:
     prior_sd: 1.0
     bounds: [0.0, 5.0]

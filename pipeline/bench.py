@@ -1,4 +1,4 @@
-"""Benchmarks: ``python -m pipeline.bench simulate|ingest|diagnose``.
+"""Benchmarks: ``python -m pipeline.bench simulate|ingest|diagnose|identify``.
 
 Prints figures and ratios measured in one run; the last line is one JSON object so that runs can be
 compared. Timings are wall-clock on whatever core the process gets; nothing here is a pass/fail test.
@@ -89,12 +89,12 @@ def _peak_rss_bytes() -> int:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # Linux reports kilobytes
 
 
-def _synthesise(hours: float, out: str, effects: str) -> dict:
+def _synthesise(hours: float, out: str, effects: str, vehicle: str | None = None) -> dict:
     from pipeline.synth import EffectsRequest, MissionSpec, load_synth_settings, synthesise_mission
 
     fixed = json.loads(effects)
-    spec = MissionSpec(load_vehicle_config(default_vehicle_path()), 1.7e9, hours * 3600.0, load_synth_settings(),
-                       EffectsRequest(fixed=fixed))
+    spec = MissionSpec(load_vehicle_config(vehicle or default_vehicle_path()), 1.7e9, hours * 3600.0,
+                       load_synth_settings(), EffectsRequest(fixed=fixed))
     start = time.perf_counter()
     mission = synthesise_mission(spec, out, np.random.default_rng(1))
     return {"log": str(mission.log_path), "seconds": time.perf_counter() - start, "peak_rss": _peak_rss_bytes()}
@@ -174,14 +174,59 @@ def bench_diagnose(hours: float = 6.0, offset_deg: float = -1.9) -> dict[str, fl
     return {"diagnose_s": round(ours, 2), "grid_search_s": round(grid_s, 2), "ratio": round(grid_s / ours, 2)}
 
 
+def _other_structure_path() -> str:
+    return str(default_vehicle_path().parents[1] / "bench" / "tethys_other_structure.yaml")
+
+
+def bench_identify(hours: float = 6.0) -> dict[str, float]:
+    """Identification + diagnosis of a mission flown by a vehicle whose structure differs from the file's,
+    beside the catalogue-only diagnosis of the same log (what ``diagnose`` did before structure)."""
+    from pipeline.archive import build_tables, read_log
+    from pipeline.calibrate import WindowProblem, load_calibration_settings
+    from pipeline.diagnose import diagnose_prepared, prepare_log
+    from pipeline.diagnose.analysis import window_residuals
+    from pipeline.diagnose.selection import forward_selection
+
+    vehicle = load_vehicle_config(default_vehicle_path())
+    settings = load_calibration_settings()
+    with tempfile.TemporaryDirectory() as tmp:
+        synth = _child("_synth", str(hours), tmp, "{}", _other_structure_path())
+        tables = build_tables(read_log(synth["log"]))
+    print(f"{hours:g} h mission flown by the existing synthesiser with {_other_structure_path()} "
+          "(the second plant has not landed on main yet)")
+    log = prepare_log(tables, vehicle, settings)
+    start = time.perf_counter()
+    selection = forward_selection(vehicle, log.data, log.windows.fit_starts, log.windows.length, settings)
+    current = time.perf_counter() - start
+    problem = WindowProblem(vehicle, log.data, log.windows.heldout_starts, log.windows.length,
+                            selection.final.fit.names, settings)
+    current_rmse = window_residuals(problem, selection.final.fit.values).pitch_rmse_deg
+    named = ", ".join(f"{c.name} {c.estimate:.3g} {c.unit}" for c in selection.causes) or "nothing"
+    print(f"current diagnosis (catalogue on the file's model): {current:.1f} s; held-out pitch RMSE "
+          f"{current_rmse:.2f} deg; named {named}; at a bound: {[c.name for c in selection.at_bound]}")
+    start = time.perf_counter()
+    (diagnosis,) = diagnose_prepared([log], vehicle, settings)
+    ours = time.perf_counter() - start
+    d = diagnosis.as_json()
+    named = ", ".join(f"{c['name']} {c['estimate']:.3g} {c['unit']}" for c in d["causes"]) or "nothing"
+    moved = ", ".join(f"{e['name']} {e['prior']['centre']:.4g} -> {e['estimate']:.4g}" for e in d["structure"]
+                      if abs(e["estimate"] - e["prior"]["centre"]) > 0.5 * e["prior"]["sd"])
+    print(f"adequacy + structure identification + diagnosis: {ours:.1f} s (target < 60 s); verdict "
+          f"{d['adequacy']['verdict']}; held-out pitch RMSE {d['heldout']['pitch_rmse_deg_before']:.2f} -> "
+          f"{d['heldout']['pitch_rmse_deg_after']:.2f} deg; named {named}; structure moved: {moved or 'none'}")
+    return {"current_s": round(current, 2), "identify_s": round(ours, 2), "current_rmse_deg": round(current_rmse, 3),
+            "identified_rmse_deg": round(d["heldout"]["pitch_rmse_deg_after"], 3), "verdict": d["adequacy"]["verdict"]}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m pipeline.bench")
-    parser.add_argument("which", choices=["simulate", "ingest", "diagnose", "_plain", "_synth", "_ingest", "_read"])
+    parser.add_argument("which", choices=["simulate", "ingest", "diagnose", "identify", "_plain", "_synth", "_ingest",
+                                          "_read"])
     parser.add_argument("args", nargs="*")
     args = parser.parse_args(argv)
-    internal = {"_plain": lambda a: _partial_run_seconds(float(a[0])), "_synth": lambda a: _synthesise(float(a[0]), a[1], a[2]),
+    internal = {"_plain": lambda a: _partial_run_seconds(float(a[0])), "_synth": lambda a: _synthesise(float(a[0]), a[1], a[2], *a[3:]),
                 "_ingest": lambda a: _ingest(a[0], a[1]), "_read": lambda a: _read_only(a[0])}
-    public = {"simulate": bench_simulate, "ingest": bench_ingest, "diagnose": bench_diagnose}
+    public = {"simulate": bench_simulate, "ingest": bench_ingest, "diagnose": bench_diagnose, "identify": bench_identify}
     result = internal[args.which](args.args) if args.which in internal else public[args.which]()
     print(json.dumps(result))
     return 0

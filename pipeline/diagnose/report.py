@@ -52,12 +52,12 @@ def cross_correlation_figure(before: WindowResiduals, after: WindowResiduals, pa
     _save(fig, path)
 
 
-def residual_figure(before: WindowResiduals, after: WindowResiduals, path: Path) -> None:
+def residual_figure(before: WindowResiduals, after: WindowResiduals, path: Path, after_label: str = "calibrated") -> None:
     """Held-out pitch residual along the windows, before and after calibration."""
     fig, ax = plt.subplots(figsize=(9, 3.5))
     x = np.arange(before.pitch.size) * before.dt / 60.0
     ax.plot(x, np.degrees(before.pitch.ravel()), lw=0.7, label=f"baseline, RMSE {before.pitch_rmse_deg:.2f} deg")
-    ax.plot(x, np.degrees(after.pitch.ravel()), lw=0.7, label=f"calibrated, RMSE {after.pitch_rmse_deg:.2f} deg")
+    ax.plot(x, np.degrees(after.pitch.ravel()), lw=0.7, label=f"{after_label}, RMSE {after.pitch_rmse_deg:.2f} deg")
     ax.set_xlabel("held-out windows, concatenated [min]")
     ax.set_ylabel("observed - simulated pitch [deg]")
     ax.legend(fontsize=8)
@@ -147,7 +147,8 @@ def write_report(diagnosis: "Diagnosis", report_dir: Path) -> Path:
     regressor_figure(diagnosis.baseline_residuals, report_dir / figures["regressors"],
                      f"{stem}: baseline pitch residual (observed - simulated)")
     if diagnosis.heldout_before is not None and diagnosis.heldout_after is not None:
-        residual_figure(diagnosis.heldout_before, diagnosis.heldout_after, report_dir / figures["heldout"])
+        residual_figure(diagnosis.heldout_before, diagnosis.heldout_after, report_dir / figures["heldout"],
+                        "structure identified, calibrated" if diagnosis.structure is not None else "calibrated")
         cross_correlation_figure(diagnosis.heldout_before, diagnosis.heldout_after, report_dir / figures["xcorr"])
     path = report_dir / f"{stem}.md"
     with atomic_path(path) as tmp:
