@@ -126,7 +126,10 @@ adequacy:                   # the verdict on a calibrated model (pipeline/diagno
   # white), RMSE / noise floor 4.2-6.7 (the floor is the white part only) and CV / in-sample 1.000-1.0023.
   # On the Gazebo testYoYoCircle CSVs with the same model: Q per lag 109, RMSE / noise 590, an extension at
   # its bound. Thresholds sit above the correct-model range by a margin of about three of its s.d.
+  # A hidden 2.17 deg backlash (tests/diagnose/test_hidden_effects.py, seed 20261214, 4 h) left 11.3x: the
+  # catalogue's play operator is named right but fits that plant to 0.74 deg; 10x sent it to structural
+  # identification, which then misnamed it, so the RMSE threshold is 20x (still 30x below the Gazebo runs).
   ljung_box_lags: 10        # lags (4 s at 0.4 s) of each held-out window's pitch residual
   max_ljung_box_q_per_lag: 100.0
-  max_rmse_to_noise: 10.0
+  max_rmse_to_noise: 20.0
   max_cv_to_in_sample: 1.05

@@ -94,14 +94,14 @@ def lowo_steps(jacobian: np.ndarray, residual: np.ndarray, rows: Sequence[slice]
 
 
 def cross_validate(problem: WindowProblem, values: np.ndarray, residual: np.ndarray, jacobian: np.ndarray,
-                   columns: Sequence[int] | None = None) -> CrossValidation:
+                   bounds: tuple[np.ndarray, np.ndarray] | None = None) -> CrossValidation:
     """Leave-one-window-out errors of the model fitted at ``values`` (see the module docstring).
 
-    ``jacobian`` holds the columns ``columns`` of the problem's parameters (default: all), whose bounds apply.
+    ``bounds`` (default: the problem's) confine the refits.
     """
-    columns = list(range(len(problem.names))) if columns is None else list(columns)
+    lower, upper = (problem.lower, problem.upper) if bounds is None else bounds
     half = problem.scored.size
-    steps = lowo_steps(jacobian, residual, problem.rows, values, problem.lower[columns], problem.upper[columns])
+    steps = lowo_steps(jacobian, residual, problem.rows, values, lower, upper)
     errors, pitch_errors, fitted = [], [], []
     for rows, step in zip(problem.rows, steps):
         predicted = residual[rows] + jacobian[rows] @ step
@@ -202,9 +202,12 @@ def _linearised_rank(problem_all: WindowProblem, current: FitResult,
     for added in additions:
         idx = [columns[n] for n in current.names + added]
         j = jacobian[:, idx]
-        step = bounded_newton_step(j.T @ j, j.T @ residual, point[idx], problem_all.lower[idx], problem_all.upper[idx])
+        # A ranking only: unbounded, since a cause whose neutral value is its bound (backlash, lag) is
+        # non-smooth there and its linearised step may point out of the box; the ranked ones are refitted.
+        step = -_ridge_solve(j.T @ j, j.T @ residual)
         moved = residual + j @ step
-        scores[added] = cross_validate(problem_all, point[idx] + step, moved, j, idx).total
+        free = np.full(len(idx), np.inf)
+        scores[added] = cross_validate(problem_all, point[idx] + step, moved, j, (-free, free)).total
     return sorted(additions, key=scores.__getitem__)
 
 
