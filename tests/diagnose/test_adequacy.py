@@ -6,9 +6,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.calibrate import WindowProblem, fit, load_calibration_settings, mission_data, select_windows
+from pipeline.calibrate import WindowProblem, fit, select_windows
+from pipeline.calibration_settings import load_calibration_settings
 from pipeline.diagnose.adequacy import ljung_box
 from pipeline.diagnose.selection import cross_validate, estimates_at_bound
+from pipeline.mission_data import mission_data
 from pipeline.vehicle.extensions import ModelExtensions
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))

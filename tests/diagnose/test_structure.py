@@ -1,12 +1,13 @@
 """Structural identification on data from a vehicle our model does not describe: the Gazebo Tethys flown by
 MBARI's LRAUV application (tests/data/lrauv-app-csv, osrf/lrauv), from the default tethys.yaml with no edits."""
 import json
+import math
 from pathlib import Path
 
 import pytest
 
 from pipeline.cli import main
-from pipeline.diagnose.structure import load_structure_settings
+from pipeline.structure_settings import default_structure_path, load_structure_settings
 from pipeline.errors import ConfigError
 from pipeline.vehicle.config import load_vehicle_config
 
@@ -62,3 +63,17 @@ def test_bad_structure_catalogue_is_one_line(tmp_path):
                     "identifiability: {}\nadequacy: {}\n")
     with pytest.raises(ConfigError, match=r"structure\.yaml: coefficients\.Mfoo: not a vehicle coefficient"):
         load_structure_settings(path)
+
+
+def test_a_typo_in_the_adequacy_thresholds_is_one_line(tmp_path):
+    path = tmp_path / "structure.yaml"
+    path.write_text(default_structure_path().read_text().replace("max_rmse_to_noise:", "max_rmse_to_nois:"))
+    with pytest.raises(ConfigError, match=r"structure\.yaml: adequacy\.max_rmse_to_nois: unknown key") as info:
+        load_structure_settings(path)
+    assert "\n" not in str(info.value)
+
+
+def test_effect_prior_spreads_are_held_in_si():
+    settings = load_structure_settings()
+    assert settings.effect_prior_sd["elevator_offset"] == pytest.approx(math.radians(2.0))
+    assert settings.effect_prior_sd["buoyancy_offset"] == pytest.approx(0.7)
