@@ -193,11 +193,15 @@ class WindowProblem:
 
     def residuals_of(self, states: np.ndarray) -> np.ndarray:
         """Residual vectors, shape (P, rows), of simulated window states (P, windows, length, 12)."""
+        # A window whose simulation diverges (a state overflowing, or NaN) is held at ±``fit.diverged_residual``:
+        # finite values of any size would overflow the Jacobian and its column norms inside the optimiser.
+        cap = self.settings.fit.diverged_residual
         scored = states[:, :, self.scored, :]
-        pitch = (scored[..., THETA] - self.obs_pitch) / self.data.noise_pitch
-        depth_rate = (kinematic_depth_rate(scored) - self.obs_depth_rate) / self.data.noise_depth_rate
-        both = np.concatenate([pitch, depth_rate], axis=2)  # (P, windows, 2 * scored)
-        return np.nan_to_num(both.reshape(both.shape[0], -1), nan=1e6, posinf=1e6, neginf=-1e6)
+        with np.errstate(over="ignore", invalid="ignore"):
+            pitch = (scored[..., THETA] - self.obs_pitch) / self.data.noise_pitch
+            depth_rate = (kinematic_depth_rate(scored) - self.obs_depth_rate) / self.data.noise_depth_rate
+            both = np.concatenate([pitch, depth_rate], axis=2).reshape(states.shape[0], -1)
+            return np.clip(np.nan_to_num(both, nan=cap, posinf=cap, neginf=-cap), -cap, cap)
 
     def _projection(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Unprojected residual at ``values``, shape (windows, rows per window), and each window's
