@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.calibrate import CalibrationError, WindowProblem, fit, select_windows
+from pipeline.calibrate import CalibrationError, FreeCoefficient, WindowProblem, fit, select_windows
 from pipeline.calibration_settings import load_calibration_settings
 from pipeline.mission_data import mission_data
 from pipeline.diagnose.selection import cross_validate, jackknife_interval
@@ -74,3 +74,22 @@ def test_bad_settings_file(tmp_path):
     path.write_text("windows: {}\ninputs: {}\nnoise_floor: {}\nfit: {jacobian_step: {}}\nbounds: {elevator_offset: [1, -1]}\nselection: {}\n")
     with pytest.raises(ConfigError, match=r"cal\.yaml: bounds\.elevator_offset: expected \[low, high\]"):
         load_calibration_settings(path)
+
+
+@pytest.mark.parametrize("name, value", [("Muw", 4000.0), ("Mqq", 2000.0)])
+def test_a_diverging_window_gives_a_bounded_residual_and_a_finite_jacobian(tethys, name, value):
+    """A coefficient far outside any vehicle makes the simulation overflow (states ~1e299, then NaN); its
+    residual is held at the configured divergence value and the Jacobian stays finite (least_squares refuses
+    infinities)."""
+    settings = load_calibration_settings()
+    tables = open_loop_tables(tethys, ModelExtensions(), 0.5, seed=3)
+    data = mission_data(tables, tethys, settings)
+    windows = select_windows(data, settings)
+    problem = WindowProblem(tethys, data, windows.fit_starts[:10], windows.length, ["elevator_offset"], settings,
+                            coefficients=[FreeCoefficient(name, 1.0, -1e6, 1e6)])
+    point = np.array([0.0, value])
+    raw = problem.residuals_of(problem.simulate(point[None, :]))
+    assert np.abs(raw).max() == settings.fit.diverged_residual
+    residual, jacobian = problem.residual_and_jacobian(point)
+    assert np.isfinite(residual).all() and np.isfinite(jacobian).all()
+    assert np.isfinite((jacobian ** 2).sum(axis=0)).all()
