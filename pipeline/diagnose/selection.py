@@ -76,6 +76,9 @@ def bounded_newton_step(hessian: np.ndarray, gradient: np.ndarray, values: np.nd
     target = -np.linalg.solve(factor, gradient)
     # Every point of the box is allowed, including the bound a fitted value sits on.
     low, high = lower - values, upper - values
+    free = np.linalg.solve(factor.T, target)  # the unbounded minimiser of the same quadratic
+    if np.all(free >= np.minimum(low, 0.0)) and np.all(free <= np.maximum(high, 0.0)):
+        return np.clip(free, low, high)
     result = optimize.lsq_linear(factor.T, target, bounds=(np.minimum(low, 0.0), np.maximum(high, 0.0)),
                                  method="bvls")
     return np.clip(result.x, low, high)
