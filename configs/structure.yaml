@@ -133,3 +133,9 @@ adequacy:                   # the verdict on a calibrated model (pipeline/diagno
   max_ljung_box_q_per_lag: 100.0
   max_rmse_to_noise: 20.0
   max_cv_to_in_sample: 1.05
+  # Screen before forward selection: every extension fitted at once on the structural fit's windows. Only
+  # when its held-out RMSE exceeds this many times the noise floor is the file's model taken as decisively
+  # inadequate without the (slow) forward selection on it; every other log is diagnosed as on its own.
+  # 2.5x the adequacy threshold above, 4x the hidden-backlash case (11.3x); the Gazebo CSVs are at ~590x,
+  # a 6 h second-plant mission ~170x even after forward selection.
+  decisive_rmse_to_noise: 50.0

@@ -61,6 +61,7 @@ class AdequacySettings:
     max_ljung_box_q_per_lag: float
     max_rmse_to_noise: float
     max_cv_to_in_sample: float
+    decisive_rmse_to_noise: float
 
 
 @dataclass(frozen=True)

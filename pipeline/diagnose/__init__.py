@@ -23,7 +23,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from pipeline.archive.grid import MissionTables
-from pipeline.calibrate import WindowProblem, WindowSelection, select_windows
+from pipeline.calibrate import WindowProblem, WindowSelection, fit, select_windows
 from pipeline.calibration import CalibratedCause, Calibration
 from pipeline.calibration_settings import CalibrationSettings
 from pipeline.diagnose.adequacy import (
@@ -35,7 +35,7 @@ from pipeline.diagnose.adequacy import (
     adequacy_evidence,
 )
 from pipeline.diagnose.analysis import WindowResiduals, independence, window_residuals
-from pipeline.diagnose.selection import Cause, Selection, SelectionStep, forward_selection
+from pipeline.diagnose.selection import Cause, Selection, SelectionStep, estimates_at_bound, forward_selection, score_fit
 from pipeline.diagnose.structure import LogWindows, StructureIdentification, identify_structure
 from pipeline.mission_data import MissionData, mission_data
 from pipeline.structure_settings import StructureSettings, load_structure_settings
@@ -119,13 +119,15 @@ def _values(problem: WindowProblem, extensions: ModelExtensions) -> np.ndarray:
 
 @dataclass(frozen=True)
 class _Calibrated:
-    """One log calibrated on one model: the selection, its held-out residuals and the adequacy evidence."""
+    """One log calibrated on one model: the selection (``None`` for a screen), its held-out residuals and the
+    adequacy evidence."""
 
     vehicle: VehicleConfig
-    selection: Selection
+    selection: Selection | None
     heldout: WindowResiduals | None
     evidence: AdequacyEvidence | None
     failed: tuple[str, ...]
+    basis: str = "forward selection over the catalogue"
 
 
 def _calibrate(vehicle: VehicleConfig, data: MissionData, windows: WindowSelection, settings: CalibrationSettings,
@@ -141,6 +143,35 @@ def _calibrate(vehicle: VehicleConfig, data: MissionData, windows: WindowSelecti
     evidence = adequacy_evidence(heldout, data.noise_pitch, selection.final.cv, tuple(bounded),
                                  structure.adequacy.ljung_box_lags)
     return _Calibrated(vehicle, selection, heldout, evidence, evidence.failures(structure.adequacy))
+
+
+def _screen(vehicle: VehicleConfig, prepared: "PreparedLog", settings: CalibrationSettings,
+            structure: StructureSettings) -> _Calibrated | None:
+    """The whole catalogue fitted at once on the structural fit's windows (`structure_windows`), scored on
+    every held-out window: ``None`` unless its held-out pitch RMSE exceeds ``adequacy.decisive_rmse_to_noise``
+    times the noise floor, i.e. unless even every extension together leaves the file's model far from
+    adequate. Only then is the forward selection on the file's model skipped; any other log is diagnosed as
+    on its own."""
+    windows = prepared.windows
+    if not windows.heldout_starts.size:
+        return None
+    data, sub = prepared.data, structure_windows(prepared, structure)
+    problem = WindowProblem(vehicle, data, sub.starts, sub.length, EXTENSION_NAMES, settings)
+    result = fit(problem)
+    heldout_problem = WindowProblem(vehicle, data, windows.heldout_starts, windows.length, EXTENSION_NAMES, settings)
+    heldout = window_residuals(heldout_problem, result.values)
+    # A bound that is the extension's neutral value (no backlash, no lag) is where an unused extension rests.
+    resting = np.abs(result.values - problem.neutral) <= problem.steps
+    bounded = tuple(n for n, b, r in zip(problem.names, estimates_at_bound(problem, result.values), resting)
+                    if b and not r)
+    evidence = adequacy_evidence(heldout, data.noise_pitch, score_fit(problem, result).cv, bounded,
+                                 structure.adequacy.ljung_box_lags)
+    if evidence.rmse_to_noise <= structure.adequacy.decisive_rmse_to_noise:
+        return None
+    failed = evidence.failures(structure.adequacy)
+    return _Calibrated(vehicle, None, heldout, evidence, failed,
+                       f"screen: every extension fitted at once on {sub.starts.size} windows, held-out RMSE "
+                       f"{evidence.rmse_to_noise:.0f}x the noise floor (> {structure.adequacy.decisive_rmse_to_noise:g}x)")
 
 
 @dataclass(frozen=True)
@@ -177,13 +208,15 @@ def diagnose_prepared(prepared: Sequence[PreparedLog], vehicle: VehicleConfig, s
                       structure: StructureSettings | None = None) -> list[Diagnosis]:
     """Calibrate and diagnose prepared logs of one vehicle given together.
 
-    Every log is first calibrated on ``vehicle``; where that model is not adequate (`adequacy`) and held-out
-    windows can show it, the structure is identified jointly from those logs (`structure`) and they are
-    calibrated again on the identified model. The caller groups logs by vehicle: logs of different vehicles
+    Every log is first calibrated on ``vehicle`` (forward selection as on its own, unless a screen with every
+    extension at once already leaves the model decisively inadequate, `_screen`); where that model is not
+    adequate (`adequacy`) and held-out windows can show it, the structure is identified jointly from those
+    logs (`structure`) and they are calibrated again on the identified model. The caller groups logs by vehicle: logs of different vehicles
     must never be given together.
     """
     structure = structure if structure is not None else load_structure_settings()
-    first = [_calibrate(vehicle, p.data, p.windows, settings, structure) for p in prepared]
+    first = [_screen(vehicle, p, settings, structure) or _calibrate(vehicle, p.data, p.windows, settings, structure)
+             for p in prepared]
     failing = [i for i, c in enumerate(first) if c.failed and c.evidence is not None]
     identification, second = None, {}
     if failing:
@@ -198,7 +231,7 @@ def diagnose_prepared(prepared: Sequence[PreparedLog], vehicle: VehicleConfig, s
             adequacy = Adequacy(INADEQUATE if before.failed else ADEQUATE, before.evidence, before.failed)
         else:
             adequacy = Adequacy(INADEQUATE if after.failed else STRUCTURE_IDENTIFIED, after.evidence, after.failed,
-                                before.evidence, before.failed)
+                                before.evidence, before.failed, before.basis)
         out.append(_diagnosis(vehicle, p.data, p.windows, settings, after or before, adequacy,
                               identification if after is not None else None))
     return out

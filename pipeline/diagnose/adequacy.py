@@ -110,6 +110,7 @@ class Adequacy:
     failed: tuple[str, ...]
     before_structure: AdequacyEvidence | None = None
     failed_before_structure: tuple[str, ...] = ()
+    before_structure_basis: str = ""  # how the file's model was calibrated for that evidence
 
     def sentence(self) -> str:
         if self.verdict == ADEQUATE:
@@ -128,4 +129,5 @@ class Adequacy:
         if self.before_structure is not None:
             out["evidence_before_structure"] = self.before_structure.as_json()
             out["failed_before_structure"] = list(self.failed_before_structure)
+            out["before_structure_basis"] = self.before_structure_basis
         return out

@@ -90,6 +90,8 @@ def markdown(diagnosis: "Diagnosis", figures: dict[str, str]) -> str:
                        ("at_bound", "estimates at a bound")):
         cells = [", ".join(e.as_json()[key]) or "none" if key == "at_bound" else f"{e.as_json()[key]:.3g}" for e in evidence]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    if diagnosis.adequacy.before_structure is not None:
+        lines += ["", f"The vehicle file's model was calibrated by {diagnosis.adequacy.before_structure_basis}."]
     if diagnosis.structure is not None:
         ident = d["structure_identifiability"]
         lines += ["", f"## Structure identified from {', '.join(ident['logs'])}", "",
