@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import resource
 import subprocess
@@ -89,12 +90,12 @@ def _peak_rss_bytes() -> int:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # Linux reports kilobytes
 
 
-def _synthesise(hours: float, out: str, effects: str, vehicle: str | None = None) -> dict:
+def _synthesise(hours: float, out: str, effects: str) -> dict:
     from pipeline.synth import EffectsRequest, MissionSpec, load_synth_settings, synthesise_mission
 
     fixed = json.loads(effects)
-    spec = MissionSpec(load_vehicle_config(vehicle or default_vehicle_path()), 1.7e9, hours * 3600.0,
-                       load_synth_settings(), EffectsRequest(fixed=fixed))
+    spec = MissionSpec(load_vehicle_config(default_vehicle_path()), 1.7e9, hours * 3600.0, load_synth_settings(),
+                       EffectsRequest(fixed=fixed))
     start = time.perf_counter()
     mission = synthesise_mission(spec, out, np.random.default_rng(1))
     return {"log": str(mission.log_path), "seconds": time.perf_counter() - start, "peak_rss": _peak_rss_bytes()}
@@ -174,57 +175,81 @@ def bench_diagnose(hours: float = 6.0, offset_deg: float = -1.9) -> dict[str, fl
     return {"diagnose_s": round(ours, 2), "grid_search_s": round(grid_s, 2), "ratio": round(grid_s / ours, 2)}
 
 
-def _other_structure_path() -> str:
-    return str(default_vehicle_path().parents[1] / "bench" / "tethys_other_structure.yaml")
+def _synthesise_second_plant(hours: float, out: str, seed: str) -> dict:
+    from pipeline.synth.second_plant_mission import synthesise_second_plant_mission
+
+    start = time.perf_counter()
+    mission = synthesise_second_plant_mission(out, duration_s=hours * 3600.0, seed=int(seed))
+    return {"log": str(mission.log_path), "seconds": time.perf_counter() - start}
 
 
-def bench_identify(hours: float = 6.0) -> dict[str, float]:
-    """Identification + diagnosis of a mission flown by a vehicle whose structure differs from the file's,
-    beside the catalogue-only diagnosis of the same log (what ``diagnose`` did before structure)."""
-    from pipeline.archive import build_tables, read_log
-    from pipeline.calibrate import WindowProblem, load_calibration_settings
+def bench_identify(hours: float = 6.0, seed: int = 2026) -> dict[str, Any]:
+    """Identification + diagnosis of a second-plant mission (`pipeline.synth.second_plant`: a Gazebo-like
+    Tethys written apart from the fitted model), beside the current diagnosis of the same log in the same
+    run: the catalogue on the vehicle file's model, which is what ``diagnose`` did before adequacy and
+    structure."""
+    from pipeline.archive import identify_log, log_entry
+    from pipeline.calibrate import WindowProblem
+    from pipeline.calibration_settings import load_calibration_settings
     from pipeline.diagnose import diagnose_prepared, prepare_log
     from pipeline.diagnose.analysis import window_residuals
     from pipeline.diagnose.selection import forward_selection
+    from pipeline.runner import mission_vehicle, tabulate
 
-    vehicle = load_vehicle_config(default_vehicle_path())
     settings = load_calibration_settings()
     with tempfile.TemporaryDirectory() as tmp:
-        synth = _child("_synth", str(hours), tmp, "{}", _other_structure_path())
-        tables = build_tables(read_log(synth["log"]))
-    print(f"{hours:g} h mission flown by the existing synthesiser with {_other_structure_path()} "
-          "(the second plant has not landed on main yet)")
-    log = prepare_log(tables, vehicle, settings)
-    start = time.perf_counter()
-    selection = forward_selection(vehicle, log.data, log.windows.fit_starts, log.windows.length, settings)
-    current = time.perf_counter() - start
-    problem = WindowProblem(vehicle, log.data, log.windows.heldout_starts, log.windows.length,
-                            selection.final.fit.names, settings)
+        synth = _child("_synth2", str(hours), tmp, str(seed))
+        log = identify_log(log_entry(synth["log"]))
+        vehicle = mission_vehicle(log.vehicle)
+        tables = tabulate(log, vehicle)
+    print(f"{hours:g} h second-plant mission (configs/plants/gazebo_tethys.yaml, seed {seed}, no hidden effect), "
+          f"synthesised in {synth['seconds']:.0f} s; diagnosed from {vehicle.files[-1].name}")
+    prepared = prepare_log(tables, vehicle, settings)
+    windows = prepared.windows
+    print(f"windows: {windows.fit_starts.size} fitted, {windows.heldout_starts.size} held out, "
+          f"{windows.length * prepared.data.controls.dt:.0f} s each")
+    start, cpu = time.perf_counter(), time.process_time()
+    selection = forward_selection(vehicle, prepared.data, windows.fit_starts, windows.length, settings)
+    current, current_cpu = time.perf_counter() - start, time.process_time() - cpu
+    problem = WindowProblem(vehicle, prepared.data, windows.heldout_starts, windows.length, selection.final.fit.names,
+                            settings)
+    baseline = window_residuals(problem, problem.neutral).pitch_rmse_deg
     current_rmse = window_residuals(problem, selection.final.fit.values).pitch_rmse_deg
-    named = ", ".join(f"{c.name} {c.estimate:.3g} {c.unit}" for c in selection.causes) or "nothing"
-    print(f"current diagnosis (catalogue on the file's model): {current:.1f} s; held-out pitch RMSE "
-          f"{current_rmse:.2f} deg; named {named}; at a bound: {[c.name for c in selection.at_bound]}")
-    start = time.perf_counter()
-    (diagnosis,) = diagnose_prepared([log], vehicle, settings)
-    ours = time.perf_counter() - start
+    named = ", ".join(f"{c.name} {c.as_json()['estimate']:.3g} {c.unit}" for c in selection.causes) or "nothing"
+    print(f"current diagnosis (catalogue on the file's model): {current:.1f} s wall, {current_cpu:.1f} s CPU; "
+          f"held-out pitch RMSE "
+          f"{baseline:.2f} -> {current_rmse:.2f} deg; named {named}; at a bound: "
+          f"{[c.name for c in selection.at_bound] or 'none'}")
+    start, cpu = time.perf_counter(), time.process_time()
+    (diagnosis,) = diagnose_prepared([prepared], vehicle, settings)
+    ours, ours_cpu = time.perf_counter() - start, time.process_time() - cpu
     d = diagnosis.as_json()
     named = ", ".join(f"{c['name']} {c['estimate']:.3g} {c['unit']}" for c in d["causes"]) or "nothing"
-    moved = ", ".join(f"{e['name']} {e['prior']['centre']:.4g} -> {e['estimate']:.4g}" for e in d["structure"]
-                      if abs(e["estimate"] - e["prior"]["centre"]) > 0.5 * e["prior"]["sd"])
-    print(f"adequacy + structure identification + diagnosis: {ours:.1f} s (target < 60 s); verdict "
-          f"{d['adequacy']['verdict']}; held-out pitch RMSE {d['heldout']['pitch_rmse_deg_before']:.2f} -> "
-          f"{d['heldout']['pitch_rmse_deg_after']:.2f} deg; named {named}; structure moved: {moved or 'none'}")
-    return {"current_s": round(current, 2), "identify_s": round(ours, 2), "current_rmse_deg": round(current_rmse, 3),
-            "identified_rmse_deg": round(d["heldout"]["pitch_rmse_deg_after"], 3), "verdict": d["adequacy"]["verdict"]}
+    held = d["heldout"]
+    after = held.get("pitch_rmse_deg_after", math.nan)
+    print(f"adequacy + structure identification + diagnosis: {ours:.1f} s wall, {ours_cpu:.1f} s CPU (target < 60 s "
+          f"on one core); verdict "
+          f"{d['adequacy']['verdict']}; held-out pitch RMSE {held.get('pitch_rmse_deg_before', math.nan):.2f} -> "
+          f"{after:.2f} deg (noise floor {d['adequacy']['evidence']['noise_floor_deg']:.3f} deg); named {named}")
+    for e in d["structure"]:
+        print(f"  {e['name']:>16} {e['prior']['centre']:>10.4g} -> {e['estimate']:>10.4g} {e['unit']:<8} "
+              f"95 % [{e['ci95'][0]:.4g}, {e['ci95'][1]:.4g}]{' at a bound' if e['at_bound'] else ''}")
+    print(f"  basis of the file-model evidence: {d['adequacy'].get('before_structure_basis', 'n/a')}")
+    return {"hours": hours, "current_s": round(current, 2), "current_cpu_s": round(current_cpu, 2),
+            "identify_s": round(ours, 2), "identify_cpu_s": round(ours_cpu, 2),
+            "current_rmse_deg": round(current_rmse, 3), "identified_rmse_deg": round(after, 3),
+            "noise_floor_deg": round(d["adequacy"]["evidence"]["noise_floor_deg"], 4),
+            "verdict": d["adequacy"]["verdict"], "target_s": 60, "met_cpu": bool(ours_cpu < 60)}
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m pipeline.bench")
-    parser.add_argument("which", choices=["simulate", "ingest", "diagnose", "identify", "_plain", "_synth", "_ingest",
+    parser.add_argument("which", choices=["simulate", "ingest", "diagnose", "identify", "_plain", "_synth", "_synth2", "_ingest",
                                           "_read"])
     parser.add_argument("args", nargs="*")
     args = parser.parse_args(argv)
-    internal = {"_plain": lambda a: _partial_run_seconds(float(a[0])), "_synth": lambda a: _synthesise(float(a[0]), a[1], a[2], *a[3:]),
+    internal = {"_plain": lambda a: _partial_run_seconds(float(a[0])), "_synth": lambda a: _synthesise(float(a[0]), a[1], a[2]),
+                "_synth2": lambda a: _synthesise_second_plant(float(a[0]), a[1], a[2]),
                 "_ingest": lambda a: _ingest(a[0], a[1]), "_read": lambda a: _read_only(a[0])}
     public = {"simulate": bench_simulate, "ingest": bench_ingest, "diagnose": bench_diagnose, "identify": bench_identify}
     result = internal[args.which](args.args) if args.which in internal else public[args.which]()

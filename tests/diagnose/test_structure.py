@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+from pipeline.calibration import Calibration
 from pipeline.cli import main
 from pipeline.structure_settings import default_structure_path, load_structure_settings
 from pipeline.errors import ConfigError
@@ -77,3 +78,15 @@ def test_effect_prior_spreads_are_held_in_si():
     settings = load_structure_settings()
     assert settings.effect_prior_sd["elevator_offset"] == pytest.approx(math.radians(2.0))
     assert settings.effect_prior_sd["buoyancy_offset"] == pytest.approx(0.7)
+
+
+def test_the_calibration_records_the_identified_structure(gazebo, tethys):
+    results, report = gazebo
+    for result in results:
+        calibration = Calibration.read(report / f"{result['mission']}.calibration.yaml")
+        assert calibration.vehicle_files == tuple(str(p) for p in tethys.files)
+        identified = {c.name: c.value for c in calibration.structure}
+        assert identified == pytest.approx({e["name"]: e["estimate"] for e in result["structure"]}, rel=1e-12)
+        model = calibration.vehicle_model(tethys)
+        assert all(getattr(model.coefficients, n) == pytest.approx(v, rel=1e-12) for n, v in identified.items())
+        assert Calibration.from_dict(calibration.to_dict()).version == calibration.version
