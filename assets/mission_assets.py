@@ -1,6 +1,7 @@
 """Per-mission assets, one partition per mission: raw log → tables → calibration and diagnosis → simulated
 pitch and residuals. Each calls `pipeline` and adds what the UI shows."""
 
+import math
 import tempfile
 from pathlib import Path
 
