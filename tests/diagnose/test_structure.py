@@ -1,0 +1,92 @@
+"""Structural identification on data from a vehicle our model does not describe: the Gazebo Tethys flown by
+MBARI's LRAUV application (tests/data/lrauv-app-csv, osrf/lrauv), from the default tethys.yaml with no edits."""
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from pipeline.calibration import Calibration
+from pipeline.cli import main
+from pipeline.structure_settings import default_structure_path, load_structure_settings
+from pipeline.errors import ConfigError
+from pipeline.vehicle.config import load_vehicle_config
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "lrauv-app-csv" / "testYoYoCircle"
+
+
+@pytest.fixture(scope="module")
+def gazebo(tmp_path_factory):
+    out = tmp_path_factory.mktemp("gazebo")
+    logs = sorted(DATA.glob("*.csv"))
+    assert main(["diagnose", *map(str, logs), "--json", str(out / "d.json"), "--report", str(out / "report")]) == 0
+    return json.loads((out / "d.json").read_text()), out / "report"
+
+
+def test_gazebo_runs_are_fitted_from_the_default_file_and_the_model_is_not_called_adequate(gazebo, tethys):
+    results, _ = gazebo
+    assert len(results) == 2
+    for result in results:
+        assert result["adequacy"]["verdict"] != "adequate"
+        assert result["adequacy"]["failed_before_structure"]
+        assert result["heldout"]["pitch_rmse_deg_after"] < 1.5
+        assert result["heldout"]["pitch_rmse_deg_before"] > 10.0
+        assert {"mission", "windows_used", "baseline", "causes", "equivalence_classes", "parameters",
+                "heldout"} <= set(result)
+
+
+def test_munk_moment_is_identified_far_below_the_default(gazebo, tethys):
+    results, _ = gazebo
+    default = tethys.coefficients.Muw
+    for result in results:
+        muw = next(e for e in result["structure"] if e["name"] == "Muw")
+        classes = result["structure_identifiability"]["equivalence_classes"]
+        assert not any("Muw" in c for c in classes)  # determined on its own, not only as a combination
+        assert muw["ci95"][1] < 0.25 * default and muw["prior"]["centre"] == default
+        assert {"name", "estimate", "unit", "ci95", "prior"} <= set(muw)
+
+
+def test_identified_vehicle_file_reads_back_with_its_sources(gazebo, tethys):
+    results, report = gazebo
+    vehicle = load_vehicle_config(report / "tethys.identified.yaml")
+    assert vehicle.files[0] == tethys.files[-1]
+    for entry in results[0]["structure"]:
+        assert getattr(vehicle.coefficients, entry["name"]) == pytest.approx(entry["estimate"], rel=1e-12)
+        assert "identified from" in vehicle.sources[entry["name"]] and results[0]["mission"] in vehicle.sources[entry["name"]]
+    markdown = (report / f"{results[0]['mission']}.md").read_text().splitlines()
+    assert markdown[2].startswith("The model does not describe this vehicle") or markdown[2].startswith(
+        "The vehicle file's model does not describe")
+
+
+def test_bad_structure_catalogue_is_one_line(tmp_path):
+    path = tmp_path / "structure.yaml"
+    path.write_text("coefficients: {Mfoo: {prior_sd: 1, bounds: [0, 1], step: 0.1}}\neffect_prior_sd: {}\n"
+                    "identifiability: {}\nadequacy: {}\n")
+    with pytest.raises(ConfigError, match=r"structure\.yaml: coefficients\.Mfoo: not a vehicle coefficient"):
+        load_structure_settings(path)
+
+
+def test_a_typo_in_the_adequacy_thresholds_is_one_line(tmp_path):
+    path = tmp_path / "structure.yaml"
+    path.write_text(default_structure_path().read_text().replace("max_rmse_to_noise:", "max_rmse_to_nois:"))
+    with pytest.raises(ConfigError, match=r"structure\.yaml: adequacy\.max_rmse_to_nois: unknown key") as info:
+        load_structure_settings(path)
+    assert "\n" not in str(info.value)
+
+
+def test_effect_prior_spreads_are_held_in_si():
+    settings = load_structure_settings()
+    assert settings.effect_prior_sd["elevator_offset"] == pytest.approx(math.radians(2.0))
+    assert settings.effect_prior_sd["buoyancy_offset"] == pytest.approx(0.7)
+
+
+def test_the_calibration_records_the_identified_structure(gazebo, tethys):
+    results, report = gazebo
+    for result in results:
+        calibration = Calibration.read(report / f"{result['mission']}.calibration.yaml")
+        assert calibration.vehicle_files == tuple(str(p) for p in tethys.files)
+        identified = {c.name: c.value for c in calibration.structure}
+        assert identified == pytest.approx({e["name"]: e["estimate"] for e in result["structure"]}, rel=1e-12)
+        model = calibration.vehicle_model(tethys)
+        assert all(getattr(model.coefficients, n) == pytest.approx(v, rel=1e-12) for n, v in identified.items())
+        assert Calibration.from_dict(calibration.to_dict()).version == calibration.version
