@@ -51,6 +51,17 @@ def design_matrix(frame: pd.DataFrame, columns: tuple[str, ...] | list[str]) -> 
     return exog
 
 
+def model_columns(results: Any) -> tuple[str, ...]:
+    """Indicator columns of a fitted logit (its exogenous names without ``const``)."""
+    return tuple(name for name in results.model.exog_names if name != "const")
+
+
+def fault_probability(results: Any, frame: pd.DataFrame) -> np.ndarray:
+    """Fault probability (Eq. 2.15) of every row of ``frame`` under a fitted logit, from the columns it was
+    fitted on."""
+    return np.asarray(results.predict(design_matrix(frame, model_columns(results))), dtype=float)
+
+
 def cluster_groups(training: pd.DataFrame, block_s: float) -> tuple[np.ndarray, str]:
     """Cluster labels of the rows and what they are.
 
@@ -67,27 +78,56 @@ def cluster_groups(training: pd.DataFrame, block_s: float) -> tuple[np.ndarray, 
     return pd.factorize(label)[0], "fault episode or normal block"
 
 
+def independent_columns(training: pd.DataFrame, columns: tuple[str, ...]) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(the indicators kept, those left out): in order, an indicator is kept when it adds a direction to the
+    intercept and the indicators kept before it. One that is constant or a linear combination of the others in
+    these rows (e.g. a `diverged` flag that never fires in one mission) carries no information there and
+    makes the design singular."""
+    exog = design_matrix(training, columns).to_numpy(float)
+    scale = np.maximum(np.abs(exog).max(axis=0), 1e-300)
+    kept, rank = [0], 1
+    for j in range(1, exog.shape[1]):
+        trial = np.linalg.matrix_rank(exog[:, kept + [j]] / scale[kept + [j]])
+        if trial > rank:
+            kept.append(j)
+            rank = trial
+    used = tuple(columns[j - 1] for j in kept[1:])
+    return used, tuple(c for c in columns if c not in used)
+
+
 def _logit(training: pd.DataFrame, columns: tuple[str, ...], settings: ClassifierSettings,
            groups: np.ndarray | None) -> tuple[Any, tuple[str, ...]]:
     """Fitted statsmodels Logit results and the warnings it raised (e.g. perfect separation)."""
     y = training["fault"].to_numpy(float)
     if np.unique(y).size < 2:
         raise ClassifyError("logistic fit", f"{'fault' if y.any() else 'normal'} samples only: need both classes")
+    used, redundant = independent_columns(training, columns)
+    if not used:
+        raise ClassifyError("logistic fit", f"singular design: every indicator of {list(columns)} is constant in the "
+                                            "training rows")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        model = sm.Logit(y, design_matrix(training, columns))
+        if redundant:
+            warnings.warn(f"left out, constant or collinear in the training rows: {', '.join(redundant)}",
+                          stacklevel=1)
+        model = sm.Logit(y, design_matrix(training, used))
         kwargs: dict[str, Any] = {"disp": 0, "maxiter": int(settings.fit.max_iterations)}
         if groups is not None:
             kwargs.update(cov_type="cluster", cov_kwds={"groups": groups})
         try:
             results = model.fit(**kwargs)
-            if not np.all(np.isfinite(results.params)):
+        except np.linalg.LinAlgError as exc:
+            # a singular Hessian on (quasi-)separated data stops Newton's method, not a quasi-Newton search
+            warnings.warn(f"Newton's method stopped ({exc}): refitted by L-BFGS", stacklevel=1)
+            results = None
+        try:
+            if results is None or not np.all(np.isfinite(results.params)):
                 # Newton's steps can blow up on (quasi-)separated data; a quasi-Newton search stays finite
                 results = model.fit(method="lbfgs", **kwargs)
         except np.linalg.LinAlgError as exc:
-            raise ClassifyError("logistic fit", f"singular design ({exc}); is an indicator constant?") from None
+            raise ClassifyError("logistic fit", f"singular design ({exc}) of {list(used)}") from None
         if not np.all(np.isfinite(results.params)):
-            raise ClassifyError("logistic fit", f"coefficients not finite for {list(columns)}")
+            raise ClassifyError("logistic fit", f"coefficients not finite for {list(used)}")
     return results, tuple(sorted({f"{w.category.__name__}: {w.message}" for w in caught}))
 
 
@@ -121,7 +161,7 @@ class ClassifierFit:
 
     def predict(self, frame: pd.DataFrame) -> np.ndarray:
         """Fault probability (Eq. 2.15) of every row of a frame with the indicator columns."""
-        return np.asarray(self.results.predict(design_matrix(frame, self.columns)), dtype=float)
+        return fault_probability(self.results, frame)
 
 
 def fit_classifier(training: pd.DataFrame, indicator_set: str, settings: ClassifierSettings) -> ClassifierFit:
@@ -220,11 +260,11 @@ def per_kind_auc(labels: np.ndarray, kinds: np.ndarray, scores: np.ndarray) -> d
     return out
 
 
-def in_sample_threshold(model: Any, rows: pd.DataFrame, columns: tuple[str, ...], fpr_limit: float) -> float:
+def in_sample_threshold(model: Any, rows: pd.DataFrame, fpr_limit: float) -> float:
     """The threshold a fold chooses on its own training ``rows``: highest TPR at FPR ≤ ``fpr_limit`` of the
     fold model's scores of them (`operating_points`)."""
     y = rows["fault"].to_numpy()
-    scores = np.asarray(model.predict(design_matrix(rows, columns)), float)
+    scores = fault_probability(model, rows)
     return operating_points(y, scores, fpr_limit)[0].threshold
 
 
@@ -255,8 +295,8 @@ def out_of_fold_scores(training: pd.DataFrame, indicator_set: str,
             model, train, in_sample = full, training, in_sample + 1
         else:
             model, _ = _logit(train, columns, settings, None)
-        scores[held] = np.asarray(model.predict(design_matrix(training[held], columns)), float)
-        thresholds[held] = in_sample_threshold(model, train, columns, limit)
+        scores[held] = fault_probability(model, training[held])
+        thresholds[held] = in_sample_threshold(model, train, limit)
     return scores, scheme, int(np.unique(groups).size), in_sample, thresholds
 
 
@@ -432,8 +472,8 @@ def prospective_evaluation(training: pd.DataFrame, indicator_set: str, settings:
             continue
         model, _ = _logit(past, columns, settings, None)
         parts.append(future)
-        scores.append(np.asarray(model.predict(design_matrix(future, columns)), float))
-        thresholds.append(np.full(len(future), in_sample_threshold(model, past, columns, limit)))
+        scores.append(fault_probability(model, future))
+        thresholds.append(np.full(len(future), in_sample_threshold(model, past, limit)))
     if not parts:
         raise ClassifyError(f"classifier {indicator_set}", "prospective: no vehicle has a past with both classes")
     scored = pd.concat(parts, ignore_index=True)

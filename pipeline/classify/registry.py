@@ -31,7 +31,7 @@ import pandas as pd
 from sklearn.metrics import roc_auc_score
 
 from pipeline.classify.figures import roc_figure, sigmoid_figure
-from pipeline.classify.pooled import ClassifierEvaluation, ClassifierFit, out_of_fold_scores
+from pipeline.classify.pooled import ClassifierEvaluation, ClassifierFit, model_columns, out_of_fold_scores
 from pipeline.classify.settings import ClassifierSettings, ClassifyError, load_classifier_settings
 
 
@@ -144,11 +144,6 @@ def load_model(model_uri: str, tracking_uri: str, *, trust_local: bool = False) 
         except (MlflowException, OSError) as exc:
             message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             raise ClassifyError(model_uri, f"cannot load the model from {tracking_uri} ({message})") from None
-
-
-def model_columns(results: Any) -> tuple[str, ...]:
-    """Indicator columns of a fitted logit (its exogenous names without ``const``)."""
-    return tuple(name for name in results.model.exog_names if name != "const")
 
 
 def rescore_auc(results: Any, training: pd.DataFrame, settings: ClassifierSettings) -> float | None:

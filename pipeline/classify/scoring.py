@@ -7,8 +7,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.classify.indicators import indicator_frame
-from pipeline.classify.pooled import design_matrix
-from pipeline.classify.registry import model_columns
+from pipeline.classify.pooled import fault_probability
 from pipeline.classify.settings import ClassifierSettings, ClassifyError
 
 
@@ -27,6 +26,5 @@ def score_frame(frame: pd.DataFrame, results: Any, settings: ClassifierSettings)
         raise ClassifyError("scoring", f"{int(lost.sum())} usable samples have a non-finite indicator")
     probability = np.full(len(frame), np.nan)
     if usable.any():
-        exog = design_matrix(indicators[usable], model_columns(results))
-        probability[usable] = np.asarray(results.predict(exog), float)
+        probability[usable] = fault_probability(results, indicators[usable])
     return pd.DataFrame({"time": frame["time"].to_numpy(float), "fault_probability": probability, "usable": usable})

@@ -39,7 +39,9 @@ def _build(root: Path, definition: Path, corrupt_log: str | None) -> dict:
 
 def _once(tmp_path_factory, name: str, definition: Path, corrupt_log: str | None) -> dict:
     """`_build` once per session (under a file lock shared by xdist workers), its result read back."""
-    shared = tmp_path_factory.getbasetemp().parent
+    base = tmp_path_factory.getbasetemp()
+    # xdist workers' base folders share the session's; without xdist the parent is shared across sessions
+    shared = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
     root = shared / name
     done = shared / f"{name}.json"
     with FileLock(str(shared / f"{name}.lock")):
