@@ -294,22 +294,27 @@ def simulate_residual_windows(vehicle: VehicleConfig, data: MissionData, extensi
 
 
 def prediction_errors(vehicle: VehicleConfig, data: MissionData, extensions: ModelExtensions, usable: np.ndarray,
-                      classifier: ClassifierSettings) -> np.ndarray:
+                      classifier: ClassifierSettings) -> tuple[np.ndarray, np.ndarray]:
     """Predicted state of every usable sample from the measured state ``prediction_horizon_s`` before it.
 
     Each sample is predicted by its own simulation started from the measured state k samples earlier (k
     from the horizon; fewer within the first k of a run of usable samples, none at a run's first sample,
-    which is its own measured state), driven by the same controls as the residual simulation. The error
-    cannot grow beyond what the vehicle can do within the horizon, whatever the fault.
+    which is its own measured state), driven by the same controls as the residual simulation. A prediction
+    that diverges within its horizon (`diverged_samples`: a model unstable at that state, e.g. an identified
+    structure far from the file's) is replaced by the measured state it started from, so that its error is
+    the vehicle's own motion over the horizon: bounded by what the vehicle can do, whatever the model.
 
     Returns
     -------
-    ndarray, shape (N, 12)
+    predicted : ndarray, shape (N, 12)
         NaN where not usable.
+    diverged : ndarray of bool, shape (N,)
+        Usable samples whose prediction diverged.
     """
     dt = data.controls.dt
     k = max(1, int(round(classifier.residuals.prediction_horizon_s / dt)))
     predicted = np.full(data.measured.shape, np.nan)
+    origin = np.zeros(data.measured.shape[0], np.int64)
     for a, b in runs_of(usable):
         target = np.arange(a, b)
         starts = np.maximum(target - k, a)
@@ -318,7 +323,10 @@ def prediction_errors(vehicle: VehicleConfig, data: MissionData, extensions: Mod
                            np.zeros(starts.size, np.int64), measured=data.measured,
                            forced_states=DEFAULT_FORCED_STATES)
         predicted[target] = out[np.cumsum(lengths) - 1]
-    return predicted
+        origin[target] = starts
+    diverged = usable & diverged_samples(predicted, data.measured, classifier)
+    predicted[diverged] = data.measured[origin[diverged]]
+    return predicted, diverged
 
 
 def mission_residuals(tables: MissionTables, vehicle: VehicleConfig, extensions: ModelExtensions,
@@ -357,7 +365,8 @@ def mission_residuals(tables: MissionTables, vehicle: VehicleConfig, extensions:
     commanded = commanded_controls(data, tables, vehicle, classifier)
     simulated, since, diverged = simulate_residual_windows(vehicle, commanded, extensions, usable, classifier,
                                                            settings)
-    predicted = prediction_errors(vehicle, commanded, extensions, usable, classifier)
+    predicted, prediction_diverged = prediction_errors(vehicle, commanded, extensions, usable, classifier)
+    diverged = diverged | prediction_diverged
     pitch = np.degrees(np.where(tables.state["valid"].to_numpy(bool), tables.state["theta"].to_numpy(float), np.nan))
     pitch_sim = np.degrees(simulated[:, THETA])
     depth_rate_sim = kinematic_depth_rate(simulated)
