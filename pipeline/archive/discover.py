@@ -190,7 +190,7 @@ def sha256_of(path: str | Path) -> str:
 def log_entry(path: str | Path, *, vehicle: str | None = None) -> LogEntry:
     """The archive entry of one log file: its mission id (`mission_identity`) and syslog."""
     path = Path(path)
-    identity = mission_identity(path, _vehicle_attribute(path), vehicle)
+    identity = _identity_of(path, vehicle)
     return LogEntry(path, identity.mission_id, identity.vehicle, syslog_for(path))
 
 
@@ -254,6 +254,13 @@ def syslog_for(log_path: str | Path) -> Path | None:
         if candidate.is_file():
             return candidate
     return None
+
+
+def _identity_of(path: Path, vehicle: str | None) -> MissionIdentity:
+    """`mission_identity` of a log file, opened only when its archive path names no vehicle: the path wins
+    anyway, and opening every NetCDF log made each scan of a large archive slow."""
+    attribute = None if vehicle_from_archive_path(path) else _vehicle_attribute(path)
+    return mission_identity(path, attribute, vehicle)
 
 
 def _vehicle_attribute(path: Path) -> str | None:
@@ -328,7 +335,7 @@ def scan_archive(root: str | Path, *, vehicle: str | None = None) -> ArchiveScan
             or path.name.startswith(".")
         ):
             continue
-        identity = mission_identity(path, _vehicle_attribute(path), vehicle)
+        identity = _identity_of(path, vehicle)
         if identity.mission_id in owners:
             conflicts.append(LogConflict(identity.mission_id, owners[identity.mission_id], path))
             continue
