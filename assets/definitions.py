@@ -53,8 +53,7 @@ def defs() -> dg.Definitions:
     settings = load_dagster_settings()
     indicator_sets = list(load_classifier_settings().indicator_sets)
     return dg.Definitions(
-        assets=[mission_assets.raw_log, mission_assets.tables, mission_assets.calibration_and_diagnosis,
-                mission_assets.simulated_pitch_and_residuals, training_set, build_classifiers(indicator_sets),
+        assets=[*mission_assets.versioned(settings.code_version), training_set, build_classifiers(indicator_sets),
                 build_evaluation(indicator_sets)],
         asset_checks=[checks.state_table_schema, checks.control_table_schema],
         jobs=[mission_job, pooled_job],

@@ -32,7 +32,8 @@ def raw_log(context: dg.AssetExecutionContext, archive: ArchiveResource) -> dg.O
         log = identify_log(archive.log(mission))
         if log.mission_id != mission:
             raise ArchiveError(log.path, f"the log is mission {log.mission_id}, not the partition {mission}")
-    return dg.Output(log, metadata={
+    # the checksum as data version: a replaced log makes every downstream asset stale, an unchanged one none
+    return dg.Output(log, data_version=dg.DataVersion(log.sha256), metadata={
         "log path": dg.MetadataValue.path(str(log.path)),
         "size [MiB]": dg.MetadataValue.float(round(log.size_bytes / 2**20, 3)),
         "sha256": log.sha256, "vehicle": str(log.vehicle)})
@@ -135,3 +136,11 @@ def simulated_pitch_and_residuals(context: dg.AssetExecutionContext, state_table
         **time_span(frame["time"].to_numpy()), "usable rows": int(usable.sum()),
         "fault rows": int(frame["fault"].sum()), "fault episodes": int(frame.loc[frame["fault"].astype(bool), "episode"].nunique()),
         "pitch residual RMS, usable [deg]": rms, "figures": figures_markdown(figures)})
+
+
+def versioned(code_version: str) -> list[dg.AssetsDefinition]:
+    """The per-mission assets, each with ``code_version`` (settings ``code_version``): Dagster then derives a
+    downstream data version from the code version and its inputs' data versions, so a rerun on an unchanged
+    log changes nothing downstream, and a new code version shows every mission asset stale in the UI."""
+    return list(dg.map_asset_specs(lambda spec: spec.replace_attributes(code_version=code_version),
+                                   [raw_log, tables, calibration_and_diagnosis, simulated_pitch_and_residuals]))
