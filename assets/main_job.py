@@ -78,17 +78,17 @@ def configured(settings: DagsterSettings, name: str) -> dg.ConfigurableResource:
     return build_resources(settings)[name].process_config_and_initialize()
 
 
-def register_missions(instance: dg.DagsterInstance, settings: DagsterSettings) -> list[str]:
-    """Add a partition for every log not registered yet (what the archive sensor does on its tick)."""
+def register_missions(instance: dg.DagsterInstance, settings: DagsterSettings) -> tuple[list[str], list[str]]:
+    """Add a partition for every log not registered yet (what the archive sensor does on its tick); returns
+    the registered missions and those the sensor would run (new logs, and logs replaced since their run)."""
     from assets.sensors import archive_requests
 
     result = archive_requests(instance, configured(settings, "archive"))
-    if isinstance(result, dg.SensorResult):
-        for request in result.dynamic_partitions_requests or []:
-            instance.add_dynamic_partitions(request.partitions_def_name, list(request.partition_keys))
+    for request in result.dynamic_partitions_requests or []:
+        instance.add_dynamic_partitions(request.partitions_def_name, list(request.partition_keys))
     missions = list(instance.get_dynamic_partitions("missions"))
     print(f"missions registered: {len(missions)}", flush=True)
-    return missions
+    return missions, [request.partition_key for request in result.run_requests or []]
 
 
 def failure_line(result: dg.JobExecutionResult) -> str:
@@ -233,10 +233,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         with dg.DagsterInstance.get() as instance:
             for run_id in fail_dead_runs(instance):  # no daemon here: the runs of a killed main job
                 print(f"run {run_id}: its worker is gone (killed?): marked failed, its pool slots freed", flush=True)
-            missions = register_missions(instance, settings)
+            missions, requested = register_missions(instance, settings)
             from assets.schedules import unmaterialised_missions
 
             todo = unmaterialised_missions(instance)
+            todo += [mission for mission in requested if mission not in todo]  # replaced logs
             if todo:
                 print(f"materialising {len(todo)} mission(s), {args.workers} at a time ...", flush=True)
                 materialise(todo, args.workers)

@@ -35,6 +35,7 @@ class DagsterSettings:
     dagster_home: Path
     instance_config: Path
     sensor_interval_s: int
+    sensor_hash_budget_s: float
     nightly_cron: str
     timezone: str
     pooled_interval_s: int
@@ -95,8 +96,8 @@ def load_dagster_settings(path: str | Path | None = None) -> DagsterSettings:
     vehicles = _section(data, "vehicles", ("folder", "default"), path)
     mlflow = _section(data, "mlflow", ("tracking_uri", "experiment", "ui_port"), path)
     home = _section(data, "dagster_home", ("folder", "instance_config"), path)
-    automation = _section(data, "automation", ("sensor_interval_s", "nightly_cron", "timezone",
-                                               "pooled_interval_s", "default_status"), path)
+    automation = _section(data, "automation", ("sensor_interval_s", "sensor_hash_budget_s", "nightly_cron",
+                                               "timezone", "pooled_interval_s", "default_status"), path)
     checks = _section(data, "checks", ("heldout_gain_tolerance_deg",), path)
     if automation["default_status"] not in ("stopped", "running"):
         raise ConfigError(path, "automation.default_status: expected stopped or running")
@@ -116,6 +117,7 @@ def load_dagster_settings(path: str | Path | None = None) -> DagsterSettings:
     try:
         ui_port = int(_override(mlflow, "ui_port", "ui_port_env"))
         intervals = int(automation["sensor_interval_s"]), int(automation["pooled_interval_s"])
+        hash_budget_s = float(automation["sensor_hash_budget_s"])
         tolerance = float(checks["heldout_gain_tolerance_deg"])
     except (TypeError, ValueError) as exc:
         raise ConfigError(path, f"expected a number ({exc})") from None
@@ -135,6 +137,7 @@ def load_dagster_settings(path: str | Path | None = None) -> DagsterSettings:
         dagster_home=_path(home["folder"], data_folder),
         instance_config=_path(home["instance_config"]),
         sensor_interval_s=intervals[0],
+        sensor_hash_budget_s=hash_budget_s,
         nightly_cron=str(automation["nightly_cron"]),
         timezone=str(automation["timezone"]),
         pooled_interval_s=intervals[1],

@@ -27,6 +27,8 @@ dagster_home:
   instance_config: "{configs}/dagster/dagster.yaml"   # copied to <DAGSTER_HOME>/dagster.yaml when absent
 automation:
   sensor_interval_s: 60              # how often the archive sensor looks for new logs
+  sensor_hash_budget_s: 30           # a tick stops checksumming changed logs after this long and goes on at the
+                                     # next (Dagster times a sensor tick out after 60 s)
   nightly_cron: "0 2 * * *"          # the nightly schedule
   timezone: UTC
   pooled_interval_s: 120             # how often the pooled-refit sensor looks for new residuals

@@ -25,6 +25,7 @@ dagster_home:
   instance_config: "{configs}/dagster/cluster/dagster.yaml"
 automation:
   sensor_interval_s: 300
+  sensor_hash_budget_s: 30
   nightly_cron: "0 2 * * *"
   timezone: UTC
   pooled_interval_s: 600
