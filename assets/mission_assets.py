@@ -22,6 +22,8 @@ from pipeline.errors import ArchiveError
 from pipeline.runner import calibrate, residuals, tabulate
 
 DOCUMENTS = "document_io_manager"
+LOG_CHECKSUM = "sha256"
+"""raw_log's metadata key of the log's checksum, which the archive sensor compares a log with."""
 
 
 @dg.asset(partitions_def=missions, io_manager_key=DOCUMENTS, group_name=MISSION_GROUP, kinds={"netcdf"},
@@ -36,7 +38,7 @@ def raw_log(context: dg.AssetExecutionContext, archive: ArchiveResource) -> dg.O
     return dg.Output(log, data_version=dg.DataVersion(log.sha256), metadata={
         "log path": dg.MetadataValue.path(str(log.path)),
         "size [MiB]": dg.MetadataValue.float(round(log.size_bytes / 2**20, 3)),
-        "sha256": log.sha256, "vehicle": str(log.vehicle)})
+        LOG_CHECKSUM: log.sha256, "vehicle": str(log.vehicle)})
 
 
 @dg.multi_asset(

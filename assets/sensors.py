@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import dagster as dg
 
 from assets.jobs import mission_job, pooled_job
+from assets.mission_assets import LOG_CHECKSUM
 from assets.partitions import MISSIONS, missions
 from assets.resources import ArchiveResource
 from assets.run_health import dead_runs
@@ -19,7 +20,7 @@ from pipeline.errors import LrauvFddError
 IN_PROGRESS = [dg.DagsterRunStatus.QUEUED, dg.DagsterRunStatus.NOT_STARTED, dg.DagsterRunStatus.STARTING,
                dg.DagsterRunStatus.STARTED, dg.DagsterRunStatus.CANCELING]
 RAW_LOG = dg.AssetKey("raw_log")
-DATA_VERSION_TAG = "dagster/data_version"  # where Dagster records a materialisation's data version
+PARTITIONS_A_QUERY, RECORDS_A_QUERY = 500, 1000  # SQLite before 3.32 takes at most 999 parameters a query
 ARCHIVE_TAG = "lrauv/archive"
 """Run tag saying why the archive sensor asked for the run: ``new log`` or ``replaced log``."""
 
@@ -31,7 +32,7 @@ class ArchiveCursor:
 
     A high-water mark, not a checksum per log: Dagster writes the cursor into every tick it keeps (skipped
     ticks for a week, the others for ever), so a cursor that grew with the archive would cost its size
-    every minute. The checksums are where Dagster already keeps them, in ``raw_log``'s data versions. The
+    every minute. The checksums are where Dagster already keeps them, in ``raw_log``'s materialisations. The
     change time, not the modification time: the kernel moves it forward on every write and every rename into
     place, even of a file whose modification time was kept (``cp -p``, ``rsync -t``); ``at_mark`` holds the
     logs of the last change time seen, since several logs can share one (the clock is coarser than ns).
@@ -70,18 +71,31 @@ class ArchiveCursor:
         return ArchiveCursor(self.changed_ns, self.at_mark | {mission})
 
 
-def materialised_checksum(instance: dg.DagsterInstance, mission: str) -> str | None:
-    """The SHA-256 of the log that the mission's latest ``raw_log`` read (its data version), None before any."""
-    records = instance.fetch_materializations(dg.AssetRecordsFilter(RAW_LOG, asset_partitions=[mission]),
-                                              limit=1).records
-    return records[0].asset_materialization.tags.get(DATA_VERSION_TAG) if records else None
+def materialised_checksums(instance: dg.DagsterInstance, mission_ids: list[str]) -> dict[str, str]:
+    """Mission → the SHA-256 of the log its latest ``raw_log`` read (also its data version), for the missions
+    materialised; a few queries for any number of missions (a query each took 15 ms)."""
+    found: dict[str, str] = {}
+    for first in range(0, len(mission_ids), PARTITIONS_A_QUERY):
+        chunk = mission_ids[first:first + PARTITIONS_A_QUERY]
+        records_filter = dg.AssetRecordsFilter(RAW_LOG, asset_partitions=chunk)
+        cursor = None
+        while True:
+            result = instance.fetch_materializations(records_filter, limit=RECORDS_A_QUERY, cursor=cursor)
+            for record in result.records:  # newest first
+                checksum = record.asset_materialization.metadata.get(LOG_CHECKSUM)
+                if checksum is not None:
+                    found.setdefault(record.partition_key, checksum.value)
+            if not result.has_more:
+                break
+            cursor = result.cursor
+    return found
 
 
 def archive_requests(instance: dg.DagsterInstance, archive: ArchiveResource, log: Callable[[str], None] = print, *,
                      cursor: str | None = None, hash_budget_s: float | None = None) -> dg.SensorResult:
     """Look at the logs that changed since ``cursor`` (`ArchiveCursor`): add a partition and request a run for
-    every log not registered yet, and request a run for every registered log whose checksum is not its
-    ``raw_log`` data version (a replaced log); an unchanged log is not even read.
+    every log not registered yet, and request a run for every registered log whose checksum is not the one
+    its latest ``raw_log`` read (a replaced log); an unchanged log is not even read.
 
     A registered log never materialised is left to its pending run or the nightly schedule. Each run key
     names the log's change time: Dagster never reruns a run key, and a log replaced, then put back, must run
@@ -102,20 +116,22 @@ def archive_requests(instance: dg.DagsterInstance, archive: ArchiveResource, log
     for conflict in scan.conflicts:
         log(str(conflict))
     known = set(instance.get_dynamic_partitions(MISSIONS))
+    changed = _changed_logs(scan.entries, last, log)
+    checksums = materialised_checksums(instance, [e.mission_id for _, e in changed if e.mission_id in known])
     deadline = None if hash_budget_s is None else time.monotonic() + hash_budget_s
-    mark, new, replaced, looked = last, [], [], 0
-    for changed_ns, entry in _changed_logs(scan.entries, last, log):
+    mark, new, replaced, hashed = last, [], [], False
+    for changed_ns, entry in changed:
         mission = entry.mission_id
         if mission not in known:
             new.append(dg.RunRequest(partition_key=check_mission_id(mission), run_key=f"{mission}@{changed_ns}",
                                      tags={ARCHIVE_TAG: "new log"}))
-        elif looked and deadline is not None and time.monotonic() > deadline:  # one log a tick at least
-            log(f"checksums took longer than {hash_budget_s:g} s: the other changed logs are looked at on the "
-                "next tick")
-            break
-        else:
-            looked += 1
-            if _replaced(instance, entry, log):
+        elif mission in checksums:
+            if hashed and deadline is not None and time.monotonic() > deadline:  # one log a tick at least
+                log(f"checksums took longer than {hash_budget_s:g} s: the other changed logs are looked at on "
+                    "the next tick")
+                break
+            hashed = True
+            if _checksum(entry, log) not in (None, checksums[mission]):
                 replaced.append(dg.RunRequest(partition_key=mission, run_key=f"{mission}@{changed_ns}",
                                               tags={ARCHIVE_TAG: "replaced log"}))
         mark = mark.after(mission, changed_ns)
@@ -142,16 +158,13 @@ def _changed_logs(entries: tuple[LogEntry, ...], last: ArchiveCursor,
     return sorted(changed, key=lambda pair: (pair[0], pair[1].mission_id))
 
 
-def _replaced(instance: dg.DagsterInstance, entry: LogEntry, log: Callable[[str], None]) -> bool:
-    """True when a registered log's checksum is not the data version of its latest ``raw_log``."""
-    materialised = materialised_checksum(instance, entry.mission_id)
-    if materialised is None:
-        return False
+def _checksum(entry: LogEntry, log: Callable[[str], None]) -> str | None:
+    """The log's SHA-256; None, reported through ``log``, when it cannot be read."""
     try:
-        return identify_log(entry).sha256 != materialised
+        return identify_log(entry).sha256
     except LrauvFddError as error:
         log(str(error))
-        return False
+        return None
 
 
 def pooled_requests(instance: dg.DagsterInstance, cursor: str | None) -> dg.SensorResult | dg.SkipReason:

@@ -129,6 +129,22 @@ def test_a_tick_out_of_checksum_budget_goes_on_at_the_next(one_log, tmp_path, ml
         assert not archive_requests(instance, resources["archive"], warnings.append, cursor=cursor).run_requests
 
 
+def test_the_main_job_registers_new_logs_and_reruns_replaced_ones(one_log, tmp_path, mlflow_uri, monkeypatch):
+    from assets.main_job import register_missions
+    from assets.settings import load_dagster_settings
+
+    archive, mission, log = archive_copy(one_log, tmp_path)
+    monkeypatch.setenv("LRAUV_FDD_ARCHIVE", str(archive))
+    settings = load_dagster_settings()
+    resources = make_resources(archive, str(tmp_path / "store"), mlflow_uri)
+    with dg.instance_for_test() as instance:
+        assert register_missions(instance, settings) == ([mission], [mission])
+        materialise_mission(instance, resources, mission, dg.AssetSelection.assets("raw_log"))
+        assert register_missions(instance, settings) == ([mission], [])
+        replace_log(log, changed=True)
+        assert register_missions(instance, settings) == ([mission], [mission])
+
+
 STALENESS = """query($keys: [AssetKeyInput!], $partition: String) { assetNodes(assetKeys: $keys) {
     assetKey { path } dataVersion(partition: $partition) staleStatus(partition: $partition)
     staleCauses(partition: $partition) { key { path } category reason } } }"""
