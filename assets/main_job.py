@@ -168,16 +168,6 @@ def materialise_pooled() -> bool:
     return ok
 
 
-def pooled_is_stale(instance: dg.DagsterInstance) -> bool:
-    """True when residuals were materialised after the last classifier evaluation (or it never ran)."""
-    latest = {key: instance.fetch_materializations(dg.AssetKey(key), limit=1).records
-              for key in ("residuals", "classifier_evaluation")}
-    if not latest["residuals"]:
-        return False
-    return not latest["classifier_evaluation"] or (
-        latest["classifier_evaluation"][0].storage_id < latest["residuals"][0].storage_id)
-
-
 def latest_metadata(instance: dg.DagsterInstance, asset: str, partition: str | None = None) -> dict | None:
     """The metadata of an asset's (or one partition's) latest materialisation, as the UI shows it."""
     records_filter = dg.AssetRecordsFilter(dg.AssetKey(asset), asset_partitions=[partition] if partition else None)
@@ -235,6 +225,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"run {run_id}: its worker is gone (killed?): marked failed, its pool slots freed", flush=True)
             missions, requested = register_missions(instance, settings)
             from assets.schedules import unmaterialised_missions
+            from assets.sensors import pooled_is_stale
 
             todo = unmaterialised_missions(instance)
             todo += [mission for mission in requested if mission not in todo]  # replaced logs

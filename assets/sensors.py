@@ -167,13 +167,26 @@ def _checksum(entry: LogEntry, log: Callable[[str], None]) -> str | None:
         return None
 
 
+def latest_storage_id(instance: dg.DagsterInstance, asset: str) -> int | None:
+    """The storage id of an asset's latest materialisation (of any partition), None before any."""
+    records = instance.fetch_materializations(dg.AssetKey(asset), limit=1).records
+    return records[0].storage_id if records else None
+
+
+def pooled_is_stale(instance: dg.DagsterInstance) -> bool:
+    """True when residuals were materialised after the last classifier evaluation (or it never ran), whoever
+    ran it: the main job, the UI or `pooled_refit_sensor`."""
+    residuals, evaluation = latest_storage_id(instance, "residuals"), latest_storage_id(instance, "classifier_evaluation")
+    return residuals is not None and (evaluation is None or evaluation < residuals)
+
+
 def pooled_requests(instance: dg.DagsterInstance, cursor: str | None) -> dg.SensorResult | dg.SkipReason:
-    """Request the pooled refit once the residuals changed since the last refit and no mission run is pending."""
-    records = instance.fetch_materializations(dg.AssetKey("residuals"), limit=1).records
-    if not records:
+    """Request the pooled refit once residuals were materialised after the last refit (`pooled_is_stale`) and
+    after the last refit this sensor asked for (``cursor``), and no mission run is pending."""
+    latest = latest_storage_id(instance, "residuals")
+    if latest is None:
         return dg.SkipReason("no residuals materialised yet")
-    latest = records[0].storage_id
-    if cursor is not None and int(cursor) >= latest:
+    if (cursor is not None and int(cursor) >= latest) or not pooled_is_stale(instance):
         return dg.SkipReason("no new residuals since the last refit")
     pending = instance.get_runs(dg.RunsFilter(job_name=mission_job.name, statuses=IN_PROGRESS))
     dead = {run.run_id for run in dead_runs(instance, mission_job.name)}  # killed: they will never finish

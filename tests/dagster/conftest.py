@@ -91,3 +91,10 @@ def materialised(instance, resources, mission_ids) -> dict[str, dg.ExecuteInProc
     """Every per-mission asset of both missions, materialised once for the session."""
     instance.add_dynamic_partitions("missions", mission_ids)
     return {m: materialise_mission(instance, resources, m) for m in mission_ids}
+
+
+@pytest.fixture(scope="session")
+def pooled(materialised, instance, resources) -> dg.ExecuteInProcessResult:
+    """The pooled assets over both missions, materialised once for the session."""
+    return dg.materialize(all_assets(), instance=instance, resources=resources,
+                          selection=dg.AssetSelection.groups("pooled"))

@@ -61,12 +61,6 @@ def test_calibration_is_the_extension_document(materialised, instance, resources
     assert calibration["extensions"]["elevator_offset"]["value"] == pytest.approx(-1.5, abs=0.2)
 
 
-@pytest.fixture(scope="session")
-def pooled(materialised, instance, resources) -> dg.ExecuteInProcessResult:
-    return dg.materialize(all_assets(), instance=instance, resources=resources,
-                          selection=dg.AssetSelection.groups("pooled"))
-
-
 def test_pooled_assets_over_two_missions_register_classifiers_in_mlflow(pooled, mlflow_uri, mission_ids):
     assert pooled.success
     assert metadata(pooled, "training_set")["missions"] == 2

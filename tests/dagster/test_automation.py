@@ -214,7 +214,10 @@ def test_nightly_schedule_targets_exactly_the_unmaterialised_missions(materialis
             instance.delete_dynamic_partition("missions", key)
 
 
-def test_pooled_refit_waits_for_residuals_and_fires_once(materialised, instance):
+def test_pooled_refit_follows_the_refits_whoever_ran_them(pooled, instance, resources, mission_ids):
+    after_a_refit = tick("pooled_refit_sensor", instance)  # e.g. switched on after the main job refitted
+    assert not after_a_refit.run_requests and "no new residuals" in after_a_refit.skip_reason.skip_message
+    materialise_mission(instance, resources, mission_ids[0], dg.AssetSelection.assets("simulated_pitch", "residuals"))
     first = tick("pooled_refit_sensor", instance)
     (request,) = first.run_requests
     assert request.run_key.startswith("pooled-")

@@ -1,12 +1,17 @@
 """README command one, `python -m assets.main_job`, on a small archive: it registers the missions in a
 persistent DAGSTER_HOME, materialises everything with the multiprocess executor and prints the summary; a
-second run reuses it all."""
+second run reuses it all; the sensors switched on afterwards request nothing."""
 import os
 import shutil
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+import dagster as dg
+
+from assets.resources import ArchiveResource
+from assets.sensors import archive_requests, pooled_requests
 
 PROJECT = Path(__file__).resolve().parents[2]
 
@@ -19,7 +24,7 @@ def main_job(env: dict) -> tuple[str, float]:
     return proc.stdout, time.perf_counter() - started
 
 
-def test_main_job_twice_on_a_small_archive(archive_root, mission_ids, tmp_path):
+def test_main_job_twice_on_a_small_archive(archive_root, mission_ids, tmp_path, monkeypatch):
     data = tmp_path / "data"
     shutil.copytree(archive_root, data / "demo_archive")
     env = {k: v for k, v in os.environ.items() if k != "DAGSTER_HOME"}
@@ -36,3 +41,7 @@ def test_main_job_twice_on_a_small_archive(archive_root, mission_ids, tmp_path):
     second, second_s = main_job(env)
     assert "every mission is materialised: reusing it" in second and "materialising" not in second
     assert line in second.splitlines() and second_s < first_s
+    monkeypatch.setenv("DAGSTER_HOME", str(data / "dagster_home"))
+    with dg.DagsterInstance.get() as instance:  # the sensors switched on after the main job start with no cursor
+        assert not archive_requests(instance, ArchiveResource(root=str(data / "demo_archive"))).run_requests
+        assert isinstance(pooled_requests(instance, None), dg.SkipReason)  # the main job refitted already
