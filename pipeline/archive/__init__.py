@@ -28,6 +28,7 @@ from pipeline.archive.discover import (
 from pipeline.archive.ingest import IngestOutcome, ingest_logs, read_log
 from pipeline.archive.netcdf_log import write_lrauv_nc4
 from pipeline.archive.grid import (
+    COLUMN_MEANINGS,
     CONTROL_UNITS,
     DEFAULT_GRID_S,
     DEFAULT_MAX_GAP_S,
@@ -40,6 +41,7 @@ from pipeline.archive.raw_log import RawLog, Series
 from pipeline.archive.store import METADATA_KEY, METADATA_NAME, read_frame, read_tables, tables_of, write_frame, write_tables
 
 __all__ = [
+    "COLUMN_MEANINGS",
     "CONTROL_UNITS",
     "DEFAULT_GRID_S",
     "DEFAULT_MAX_GAP_S",

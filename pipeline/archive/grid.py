@@ -50,15 +50,35 @@ _TABLE_INPUTS = frozenset(_STATE_INPUTS + CONTROL_MEASURED + CONTROL_COMMANDS)
 _HELD = frozenset({"vertical_mode"})  # integer modes: the last value holds until the next
 _CIRCULAR = frozenset({"heading"})  # unwrapped before interpolation so ±π crossings stay smooth
 
-CONVENTIONS = {
-    "time": f"{TIME_UNITS} (UTC)",
+COLUMN_MEANINGS: dict[str, str] = {
+    "time": f"sample time on the uniform grid, {TIME_UNITS} (UTC)",
+    "u": "forward speed through the water (logged, else the speed command, else propeller rate x advance ratio)",
+    "p": "roll rate about x forward (SNAME body axes), derived from the Euler angles",
+    "q": "pitch rate about y starboard (SNAME body axes), derived from the Euler angles",
+    "r": "yaw rate about z down (SNAME body axes), derived from the Euler angles",
     "z": "depth, positive down",
-    "depth_rate": "positive descending",
-    "phi, theta, psi": "roll, pitch (positive nose up), heading, as the LRAUV logs them",
-    "p, q, r": "body angular rates about x forward, y starboard, z down (SNAME)",
-    "elevator": "positive = nose down (LRAUV convention)",
+    "depth_rate": "rate of change of depth, positive descending",
+    "phi": "roll angle, as the LRAUV logs it (0 where roll is not logged)",
+    "theta": "pitch angle, positive nose up, as the LRAUV logs it",
+    "psi": "heading, as the LRAUV logs it",
     "valid": "every measured column of the row is finite; command columns may still be NaN",
+    "fault": "inside an interval of the fault catalogue (faults.csv) for this mission",
+    "fault_kind": "the catalogued fault kind(s) there, ';'-separated; empty in normal flight",
+    "syslog_critical": "within the syslog window of a CRITICAL line of the mission's syslog",
+    "elevator": "measured elevator angle, positive = nose down (LRAUV convention)",
+    "rudder": "measured rudder angle",
+    "propeller_rate": "measured propeller rotation rate",
+    "mass_position": "measured position of the movable battery (mass shifter) along x",
+    "buoyancy_volume": "measured volume of the variable buoyancy engine",
+    "pitch_cmd": "pitch commanded by the vertical controller",
+    "depth_cmd": "depth commanded by the vertical controller",
+    "elevator_cmd": "elevator angle commanded by the vertical controller",
+    "mass_position_cmd": "battery position commanded by the vertical controller",
+    "speed_cmd": "speed commanded by the speed controller",
+    "vertical_mode": "vertical controller mode code, held until the next logged value",
 }
+"""What each column of the state and control tables means (units in `STATE_UNITS`, `CONTROL_UNITS`); recorded
+in the tables' metadata and shown as their column schemas in the Dagster UI."""
 
 
 @dataclass(frozen=True)
@@ -408,7 +428,7 @@ def build_tables(
         "sources": {"state": state_sources, "control": control_sources},
         "missing_columns": {"state": state_missing, "control": control_missing},
         "assumptions": assumptions,
-        "conventions": CONVENTIONS,
+        "meanings": COLUMN_MEANINGS,
         "labels": label_meta,
     }
     # A JSON round trip turns tuples into lists now, so read_tables returns an equal dict.

@@ -34,7 +34,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from pipeline.archive.grid import MissionTables
+from pipeline.archive.grid import COLUMN_MEANINGS, MissionTables
 from pipeline.calibrate import initial_state_steps
 from pipeline.calibration_settings import CalibrationSettings
 from pipeline.mission_data import MissionData, kinematic_depth_rate, mission_data, runs_of
@@ -46,12 +46,40 @@ from pipeline.vehicle.extensions import ModelExtensions
 from pipeline.vehicle.model import STATE_INDEX
 
 THETA, Z, Q, W = STATE_INDEX["theta"], STATE_INDEX["z"], STATE_INDEX["q"], STATE_INDEX["w"]
-RESIDUAL_COLUMNS = ("mission", "time", "depth_m", "depth_rate_m_s", "pitch_deg", "pitch_sim_deg",
-                    "pitch_residual_deg", "depth_rate_sim_m_s", "depth_rate_residual_m_s", "elevator_deg",
-                    "elevator_saturated", "diverged", "since_reinit_s", "pitch_prediction_error_deg",
-                    "depth_rate_prediction_error_m_s", "elevator_servo_residual_deg",
-                    "mass_position_servo_residual_mm", "usable", "fault", "fault_kind", "episode")
-"""Columns of `mission_residuals`, in order."""
+RESIDUAL_UNITS: dict[str, str] = {
+    "mission": "text", "time": "s", "depth_m": "m", "depth_rate_m_s": "m/s", "pitch_deg": "deg",
+    "pitch_sim_deg": "deg", "pitch_residual_deg": "deg", "depth_rate_sim_m_s": "m/s",
+    "depth_rate_residual_m_s": "m/s", "elevator_deg": "deg", "elevator_saturated": "bool", "diverged": "bool",
+    "since_reinit_s": "s", "pitch_prediction_error_deg": "deg", "depth_rate_prediction_error_m_s": "m/s",
+    "elevator_servo_residual_deg": "deg", "mass_position_servo_residual_mm": "mm", "usable": "bool",
+    "fault": "0/1", "fault_kind": "text", "episode": "index",
+}
+"""Columns of `mission_residuals`, in order, and their units."""
+RESIDUAL_COLUMNS = tuple(RESIDUAL_UNITS)
+RESIDUAL_MEANINGS: dict[str, str] = {
+    "mission": "mission id, <vehicle>_<log stem>",
+    "time": COLUMN_MEANINGS["time"],
+    "depth_m": COLUMN_MEANINGS["z"],
+    "depth_rate_m_s": f"measured {COLUMN_MEANINGS['depth_rate']}",
+    "pitch_deg": f"measured {COLUMN_MEANINGS['theta']}",
+    "pitch_sim_deg": "pitch of the calibrated model simulated from the actuator commands (staggered windows)",
+    "pitch_residual_deg": "observed minus simulated pitch (Eq. 2.14 without the absolute value)",
+    "depth_rate_sim_m_s": "depth rate of the calibrated model's simulation, positive descending",
+    "depth_rate_residual_m_s": "observed minus simulated depth rate",
+    "elevator_deg": COLUMN_MEANINGS["elevator"],
+    "elevator_saturated": "|elevator| within the saturation margin of the vehicle's elevator limit",
+    "diverged": "served by a simulation restarted from the measured state after it diverged",
+    "since_reinit_s": "time since the simulation serving this sample started (its window or its restart)",
+    "pitch_prediction_error_deg": "observed pitch minus its prediction from the measured state a horizon earlier",
+    "depth_rate_prediction_error_m_s": "observed depth rate minus its prediction from the measured state a horizon earlier",
+    "elevator_servo_residual_deg": "logged elevator minus its command passed through the servo model",
+    "mass_position_servo_residual_mm": "logged battery position minus its command passed through the servo model",
+    "usable": "enters the classifiers: valid state and controls, finite depth rate, below the surface",
+    "fault": f"1 when {COLUMN_MEANINGS['fault']}, else 0",
+    "fault_kind": COLUMN_MEANINGS["fault_kind"],
+    "episode": "index of the fault episode (consecutive fault samples of one kind); -1 in normal flight",
+}
+"""What each column of `mission_residuals` means (shown as the column schema in the Dagster UI)."""
 
 
 def staggered_windows(mask: np.ndarray, restart: int, length: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
