@@ -77,6 +77,12 @@ evaluation:
 
 mlflow:
   experiment: lrauv-fault-detection
+  experiment_description: >-
+    Pooled logistic fault classifiers of Tethys-class LRAUV flight (Raanan et al. 2014, Table 3.3), one per
+    indicator set, refitted on the residuals of every evaluated mission and compared leave-one-mission-out.
+    Runs are named <indicator set> · <missions> · <training set digest>; the registered models are
+    lrauv-fault-<indicator set>, the version to use is @champion.
+  input_example_rows: 6     # training rows logged as each model's input example (half fault rows, where there are any)
   model_name: "lrauv-fault-{indicator_set}"
   tracking_uri: "sqlite:///{cwd}/data/mlflow/mlflow.db"       # {cwd}: the working directory
   tracking_uri_env: LRAUV_FDD_MLFLOW_URI                       # overrides tracking_uri when set

@@ -33,7 +33,7 @@ from pipeline.archive import (
     scan_archive,
 )
 from pipeline.archive.discover import FaultInterval, LogEntry, sha256_of
-from pipeline.archive.store import table_paths
+from pipeline.archive.store import METADATA_NAME, table_paths
 from pipeline.atomic import atomic_path
 from pipeline.calibration import Calibration
 from pipeline.calibration_settings import CalibrationSettings, default_settings_path, load_calibration_settings
@@ -105,9 +105,13 @@ def calibrate_together(logs: Sequence[PreparedLog], vehicle: VehicleConfig, sett
 
 def residuals(tables: MissionTables, vehicle: VehicleConfig, calibration: Calibration,
               settings: CalibrationSettings, classifier: ClassifierSettings) -> pd.DataFrame:
-    """The calibrated model simulated over the whole mission, and its residuals (`mission_residuals`)."""
-    return mission_residuals(tables, calibration.vehicle_model(vehicle), calibration.extensions, settings,
-                             classifier=classifier)
+    """The calibrated model simulated over the whole mission, and its residuals (`mission_residuals`); the
+    frame records the calibration it was simulated with (``attrs[METADATA_NAME]``: ``mission_id``,
+    ``calibration_version``), which the classifiers log."""
+    frame = mission_residuals(tables, calibration.vehicle_model(vehicle), calibration.extensions, settings,
+                              classifier=classifier)
+    frame.attrs[METADATA_NAME] = {"mission_id": calibration.mission, "calibration_version": calibration.version}
+    return frame
 
 
 @dataclass(frozen=True)
@@ -120,13 +124,17 @@ class PooledClassifier:
 
 
 def pooled_classifier(training: pd.DataFrame, indicator_set: str, settings: ClassifierSettings, *,
-                      tracking_uri: str, experiment: str, params: dict[str, Any],
-                      figures_dir: Path, lost_samples: int = 0) -> PooledClassifier:
-    """Fit, evaluate leave-one-mission-out, log and register one classifier (champion alias as configured)."""
+                      tracking_uri: str, experiment: str, code_version: str, figures_dir: Path,
+                      tags: dict[str, str] | None = None,
+                      lost_samples: int = 0) -> PooledClassifier:
+    """Fit, evaluate leave-one-mission-out, log and register one classifier (champion alias as configured;
+    an identical refit registers nothing, `log_classifier`). The calibration versions come with ``training``
+    (`training_set`), the code version is logged beside them, ``tags`` on the run."""
     fit = fit_classifier(training, indicator_set, settings)
     evaluation = evaluate_classifier(training, indicator_set, settings, lost_samples=lost_samples)
-    run = log_classifier(fit, evaluation, tracking_uri=tracking_uri, experiment=experiment, params=params,
-                         figures_dir=figures_dir, settings=settings)
+    run = log_classifier(fit, evaluation, tracking_uri=tracking_uri, experiment=experiment,
+                         code_version=code_version, params={}, figures_dir=figures_dir, tags=tags,
+                         settings=settings)
     return PooledClassifier(fit, evaluation, run)
 
 
@@ -257,7 +265,7 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
     code_version = package_version()
     scan = scan_archive(root)
     bar = _Progress(len(scan.entries), progress)
-    frames, versions, vehicles, lost = [], {}, {}, 0
+    frames, vehicles, lost = [], {}, 0
     failed = [{"mission": c.mission_id, "stage": "discover", "error": str(c)} for c in scan.conflicts]
     for conflict in scan.conflicts:
         bar.line(f"{conflict.mission_id}: SKIPPED: {conflict}")
@@ -290,7 +298,6 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
             bar.step(entry.mission_id, f"FAILED ({stage}): {message}")
             continue
         frames.append(frame)
-        versions[entry.mission_id] = calibration.version
         vehicles[entry.mission_id] = entry.vehicle or "unknown"
         usable = frame["usable"].to_numpy(bool)
         bar.step(entry.mission_id, f"calibration {calibration.version}, {int(usable.sum())} usable samples, "
@@ -306,8 +313,7 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
         try:
             pooled = pooled_classifier(training, indicator_set, settings, tracking_uri=tracking_uri,
                                        experiment=experiment or settings.mlflow.experiment,
-                                       params={"calibration_versions": versions, "code_version": code_version,
-                                               "missions": sorted(versions)},
+                                       code_version=code_version,
                                        figures_dir=data_dir / "figures", lost_samples=lost)
         except LrauvFddError as exc:
             result["classifiers"][indicator_set] = {"error": one_line(exc)}
@@ -330,7 +336,7 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
         bar.line(f"classifier {indicator_set}: LOMO AUC {evaluation.auc:.4f} [{low:.3f}, {high:.3f}], in-fold TPR "
                  f"{evaluation.in_fold['tpr']:.3f} at FPR {evaluation.in_fold['fpr']:.4f}, prospective AUC "
                  f"{ahead}; version {run.version}"
-                 f"{' @' + settings.mlflow.champion_alias if run.champion else ' ' + run.role_text()}")
+                 f"{' @' + settings.mlflow.champion_alias if run.champion and not run.reused else ' ' + run.role_text()}")
     if evaluations:
         roc_figure(evaluations, data_dir / "figures" / "roc.png")
     return result

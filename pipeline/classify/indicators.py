@@ -6,6 +6,8 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
+from pipeline.archive.store import METADATA_NAME
+from pipeline.classify.residuals import RESIDUAL_MEANINGS, RESIDUAL_UNITS
 from pipeline.classify.settings import ClassifierSettings, ClassifyError, IndicatorSpec
 
 LABEL_COLUMNS = ("mission", "time", "fault", "fault_kind", "episode")
@@ -18,6 +20,22 @@ _TRANSFORMS = {
     "negate": lambda values: -values,
     "abs": np.abs,
 }
+_TRANSFORM_WORDS = {"identity": "{}", "negate": "minus ({})", "abs": "|{}|"}
+
+
+def indicator_meaning(spec: IndicatorSpec) -> str:
+    """What an indicator is, from the meaning of its residual column (`RESIDUAL_MEANINGS`) and its transform."""
+    return _TRANSFORM_WORDS[spec.transform].format(RESIDUAL_MEANINGS[spec.column])
+
+
+def training_set_columns(settings: ClassifierSettings) -> tuple[dict[str, str], dict[str, str]]:
+    """Units and meanings of the columns of `training_set`: the indicators (in the unit of their residual
+    column), then the label and signature columns as the residual frame has them."""
+    units = {name: RESIDUAL_UNITS[spec.column] for name, spec in settings.indicators.items()}
+    meanings = {name: indicator_meaning(spec) for name, spec in settings.indicators.items()}
+    for column in LABEL_COLUMNS + SIGNATURE_COLUMNS:
+        units[column], meanings[column] = RESIDUAL_UNITS[column], RESIDUAL_MEANINGS[column]
+    return units, meanings
 
 
 def indicator_values(frame: pd.DataFrame, spec: IndicatorSpec) -> np.ndarray:
@@ -44,7 +62,9 @@ def training_set(frames: Sequence[pd.DataFrame], settings: ClassifierSettings) -
     -------
     pandas.DataFrame
         Columns: the indicators of ``settings.indicators``, then `LABEL_COLUMNS`, then the
-        `SIGNATURE_COLUMNS` the frames have; the index is reset.
+        `SIGNATURE_COLUMNS` the frames have; the index is reset. ``attrs[METADATA_NAME]`` holds
+        ``calibration_versions``, ``{mission: version}`` of the frames that record the calibration they were
+        simulated with (`pipeline.runner.residuals`).
 
     Raises
     ------
@@ -72,4 +92,7 @@ def training_set(frames: Sequence[pd.DataFrame], settings: ClassifierSettings) -
     pooled["fault"] = pooled["fault"].astype(np.int64)
     pooled["episode"] = pooled["episode"].astype(np.int64)
     pooled["fault_kind"] = pooled["fault_kind"].astype(str)
+    recorded = [frame.attrs.get(METADATA_NAME, {}) for frame in frames]
+    pooled.attrs[METADATA_NAME] = {"calibration_versions": {
+        str(meta["mission_id"]): str(meta["calibration_version"]) for meta in recorded if "calibration_version" in meta}}
     return pooled

@@ -12,6 +12,13 @@ alias is read again; when another run moved it since this run read it, the new c
 the decision taken against it, so two concurrent refits never both claim the champion. A version that
 would have won against the champion it started from but lost against the one another run promoted meanwhile
 says so: ``challenger: lost the race to version N``.
+
+A refit registers nothing when a version of the model was fitted on the same training set with the same
+settings and code (`fit_digest`, tagged on every version): the existing version is returned as it is, with its
+role. Every run logs the training set as a dataset (its digest the content hash, `training_digest`), the model
+with its signature and an input example under the registered name, the calibration versions of the missions
+and the code version as parameters, and descriptions of the experiment, run, model and version; the experiment
+is a classic machine-learning one (`EXPERIMENT_KIND`), not the UI's GenAI view.
 """
 from __future__ import annotations
 
@@ -19,7 +26,9 @@ import dataclasses
 import fcntl
 import hashlib
 import json
+import math
 import tempfile
+import warnings
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,9 +39,19 @@ import numpy as np
 import pandas as pd
 from sklearn.metrics import roc_auc_score
 
+from pipeline.archive.store import METADATA_NAME
 from pipeline.classify.figures import roc_figure, sigmoid_figure
-from pipeline.classify.pooled import ClassifierEvaluation, ClassifierFit, model_columns, out_of_fold_scores
+from pipeline.classify.indicators import indicator_meaning
+from pipeline.classify.pooled import (ClassifierEvaluation, ClassifierFit, design_matrix, model_columns,
+                                      out_of_fold_scores)
 from pipeline.classify.settings import ClassifierSettings, ClassifyError, load_classifier_settings
+
+DESCRIPTION_TAG = "mlflow.note.content"
+"""The tag the MLflow UI shows as an experiment's or a run's description."""
+EXPERIMENT_KIND = ("mlflow.experimentKind", "custom_model_development")
+"""The experiment tag and value that open it in the UI's machine-learning view (runs, models, comparison);
+without the tag MLflow 3 opens an experiment in its GenAI view (traces, prompts)."""
+FIT_DIGEST, TRAINING_DIGEST = "fit_digest", "training_digest"
 
 
 @dataclass(frozen=True)
@@ -50,19 +69,24 @@ class ClassifierRun:
     run_url_path: str
     model_uri: str
     lost_race_to: str | None = None
+    reused: bool = False
+    """No new version: this one was fitted on the same training set with the same settings and code."""
 
     def role_text(self) -> str:
-        """``(champion)``, ``(challenger)`` or ``(challenger: lost the race to version N)``."""
+        """``(champion)``, ``(challenger)`` or ``(challenger: lost the race to version N)``, and
+        ``, identical refit: nothing registered`` inside the brackets for a reused version."""
         if self.champion:
-            return "(champion)"
-        return f"(challenger: lost the race to version {self.lost_race_to})" if self.lost_race_to else "(challenger)"
+            role = "champion"
+        else:
+            role = f"challenger: lost the race to version {self.lost_race_to}" if self.lost_race_to else "challenger"
+        return f"({role}, identical refit: nothing registered)" if self.reused else f"({role})"
 
     def as_json(self) -> dict[str, Any]:
         return {"run_id": self.run_id, "experiment_id": self.experiment_id, "model_name": self.model_name,
                 "version": self.version, "champion": self.champion, "auc": self.auc,
                 "champion_auc_before": self.champion_auc_before,
                 "champion_version_before": self.champion_version_before, "run_url_path": self.run_url_path,
-                "model_uri": self.model_uri, "lost_race_to": self.lost_race_to}
+                "model_uri": self.model_uri, "lost_race_to": self.lost_race_to, "reused": self.reused}
 
 
 @contextmanager
@@ -188,10 +212,129 @@ def _metrics(evaluation: ClassifierEvaluation) -> dict[str, float]:
     return {k: float(v) for k, v in metrics.items() if v is not None and np.isfinite(v)}
 
 
+def training_digest(training: pd.DataFrame) -> str:
+    """Content hash of a training set, its columns and rows in order (16 hex digits): the digest of the dataset
+    logged with each run."""
+    digest = hashlib.sha256(json.dumps([str(c) for c in training.columns]).encode())
+    digest.update(pd.util.hash_pandas_object(training, index=False).to_numpy().tobytes())
+    return digest.hexdigest()[:16]
+
+
+def fit_digest(training: pd.DataFrame, indicator_set: str, settings: ClassifierSettings, code_version: str) -> str:
+    """Hash of everything a registered version depends on: the training set (`training_digest`), the set's
+    indicators, the fit and evaluation settings and the code version (16 hex digits)."""
+    content = {TRAINING_DIGEST: training_digest(training), "code_version": code_version,
+               "indicators": [dataclasses.asdict(settings.indicators[name])
+                              for name in settings.indicator_columns(indicator_set)],
+               "fit": dataclasses.asdict(settings.fit), "evaluation": dataclasses.asdict(settings.evaluation)}
+    return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _parameters(values: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(run parameters, values too long for one): strings and numbers as they are, the rest JSON-encoded; a
+    value longer than MLflow's parameter limit (a thousand missions' calibration versions) becomes a note that
+    names the artifact holding it."""
+    from mlflow.utils.validation import MAX_PARAM_VAL_LENGTH
+
+    params, long_values = {}, {}
+    for key, value in values.items():
+        text = value if isinstance(value, (str, int, float)) else json.dumps(value, default=str, sort_keys=True)
+        if len(str(text)) > MAX_PARAM_VAL_LENGTH:
+            long_values[key] = value
+            text = f"sha256 {hashlib.sha256(str(text).encode()).hexdigest()[:16]}: see params/{key}.json"
+        params[key] = text
+    return params, long_values
+
+
+def _experiment(client: Any, name: str, tracking_uri: str, description: str) -> None:
+    """Create the experiment as a classic machine-learning one with its description, or give an existing one
+    the kind and description it lacks (a description edited in the UI is kept)."""
+    tags = {EXPERIMENT_KIND[0]: EXPERIMENT_KIND[1], DESCRIPTION_TAG: description}
+    experiment = client.get_experiment_by_name(name)
+    if experiment is None:
+        client.create_experiment(name, artifact_location=artifact_location(tracking_uri), tags=tags)
+        return
+    for key, value in tags.items():
+        if key not in experiment.tags:
+            client.set_experiment_tag(experiment.experiment_id, key, value)
+
+
+def _identical_version(client: Any, name: str, digest: str) -> Any | None:
+    """The newest registered version of ``name`` whose ``fit_digest`` tag is ``digest``, else None."""
+    found = client.search_model_versions(f"name = '{name}' and tags.{FIT_DIGEST} = '{digest}'")
+    return max(found, key=lambda v: int(v.version)) if found else None
+
+
+def _reused_run(client: Any, name: str, alias: str, version: Any, auc: float) -> ClassifierRun:
+    """A version registered before from the same training set, settings and code, with its role now and the
+    champion AUC its promotion decision was taken against."""
+    from mlflow.exceptions import MlflowException
+
+    try:
+        champion = str(client.get_model_version_by_alias(name, alias).version)
+    except MlflowException:
+        champion = None
+    experiment_id = client.get_run(version.run_id).info.experiment_id
+    decided_against = version.tags.get("champion_auc_before", "none")
+    return ClassifierRun(version.run_id, experiment_id, name, str(version.version), champion == str(version.version),
+                         auc, None if decided_against == "none" else float(decided_against), champion,
+                         f"#/experiments/{experiment_id}/runs/{version.run_id}", f"models:/{name}/{version.version}",
+                         reused=True)
+
+
+@contextmanager
+def _integer_labels_never_missing() -> Iterator[None]:
+    """Quiet MLflow's hint, each time it infers a dataset's schema, that integer columns cannot hold missing
+    values: the training set's integer columns are its labels (``fault``, ``episode``), never missing."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "Hint: Inferred schema contains integer column", UserWarning)
+        yield
+
+
+def _input_example(fit: ClassifierFit, training: pd.DataFrame, rows: int) -> pd.DataFrame:
+    """The model's input (``const`` and its indicators) on ``rows`` training rows, fault and normal ones
+    alike, so that the example shows both ends of the probability."""
+    faults = training.index[training["fault"].to_numpy(bool)]
+    normal = training.index[~training["fault"].to_numpy(bool)]
+    chosen = list(faults[: rows // 2]) + list(normal[: rows - min(rows // 2, len(faults))])
+    return design_matrix(training.loc[chosen], model_columns(fit.results)).reset_index(drop=True)
+
+
+def model_description(indicator_set: str, settings: ClassifierSettings) -> str:
+    """The registered model's description: what it predicts from which indicators."""
+    indicators = "; ".join(f"`{name}`: {indicator_meaning(settings.indicators[name])}"
+                           for name in settings.indicator_columns(indicator_set))
+    return (f"Fault probability of every usable sample of a mission (pooled logit, Table 3.3 of the reference) from "
+            f"the {indicator_set} indicators: {indicators}. Input: `const` = 1 and the indicators, as the signature "
+            f"says; `@{settings.mlflow.champion_alias}` is the version to use.")
+
+
+def _run_description(fit: ClassifierFit, evaluation: ClassifierEvaluation, digest: str) -> str:
+    low, high = evaluation.intervals.get("auc_ci95", (math.nan, math.nan))
+    return (f"The {fit.indicator_set} classifier fitted on {len(fit.missions)} missions ({fit.samples} usable "
+            f"samples, {fit.faults} of faults; training set {digest}): leave-one-mission-out AUC "
+            f"{evaluation.auc:.4f} [{low:.3f}, {high:.3f}]. Missions: {', '.join(fit.missions)}.")
+
+
+def _version_description(evaluation: ClassifierEvaluation, promote: bool, champion_before: str | None,
+                         champion_auc: float | None, lost_race_to: str | None) -> str:
+    decision = "took the champion alias" if promote else "stays a challenger"
+    if champion_before is None:
+        against = "(no champion before)"
+    elif champion_auc is None:
+        against = f"(version {champion_before} could not be re-scored on these samples)"
+    else:
+        against = f"against version {champion_before}, re-scored on the same missions: AUC {champion_auc:.4f}"
+    race = f"; lost the race to version {lost_race_to}" if lost_race_to else ""
+    return (f"Leave-one-mission-out AUC {evaluation.auc:.4f} on {len(evaluation.missions)} missions; "
+            f"{decision} {against}{race}.")
+
+
 def log_classifier(fit: ClassifierFit, evaluation: ClassifierEvaluation, *, tracking_uri: str, experiment: str,
-                   params: Mapping[str, Any], figures_dir: str | Path,
-                   settings: ClassifierSettings | None = None) -> ClassifierRun:
-    """Log one fit as an MLflow run, register it, and decide the ``@champion`` alias.
+                   code_version: str, params: Mapping[str, Any], figures_dir: str | Path,
+                   tags: Mapping[str, str] | None = None, settings: ClassifierSettings | None = None) -> ClassifierRun:
+    """Log one fit as an MLflow run, register it, and decide the ``@champion`` alias; or, when a version was
+    fitted on the same training set with the same settings and code (`fit_digest`), return that version.
 
     Parameters
     ----------
@@ -201,42 +344,62 @@ def log_classifier(fit: ClassifierFit, evaluation: ClassifierEvaluation, *, trac
         e.g. ``sqlite:///data/mlflow/mlflow.db``.
     experiment : str
         Experiment name (created if absent).
+    code_version : str
+        The code that fitted it: a parameter, and part of `fit_digest`.
     params : mapping
-        Logged as run parameters beside the indicator set, columns and missions (e.g. calibration
-        versions, code version); values that are not strings are JSON-encoded.
+        Logged as run parameters beside the indicator set, columns, missions, code version and the
+        calibration versions the training set records; values that are not strings are JSON-encoded.
     figures_dir : str or Path
         Where the ROC and sigmoid figures are written before they are logged.
+    tags : mapping, optional
+        Run tags (e.g. the orchestrator's run id and its URL).
     settings : ClassifierSettings, optional
         Model name pattern, alias and tolerance (default ``configs/classifiers.yaml``).
     """
     import mlflow
     from mlflow import MlflowClient
+    from mlflow.models import infer_signature
 
     if fit.indicator_set != evaluation.indicator_set:
         raise ClassifyError("log_classifier", f"fit of {fit.indicator_set!r} but evaluation of {evaluation.indicator_set!r}")
-    settings = settings or load_classifier_settings()
     training = evaluation.training  # the champion is re-scored on the rows the evaluation scored
+    if training is None:
+        raise ClassifyError("log_classifier", f"the evaluation of {fit.indicator_set!r} holds no training rows")
+    settings = settings or load_classifier_settings()
     cfg = settings.mlflow
     name = settings.model_name(fit.indicator_set)
     alias = str(cfg.champion_alias)
     figures_dir = Path(figures_dir)
     roc_path = roc_figure([evaluation], figures_dir / f"roc_{fit.indicator_set}.png")
     sigmoid_path = sigmoid_figure(fit, training, figures_dir / f"sigmoid_{fit.indicator_set}.png",
-                                  bins=int(settings.evaluation.sigmoid_bins)) if training is not None else None
+                                  bins=int(settings.evaluation.sigmoid_bins))
+    data_digest = training_digest(training)
+    version_key = fit_digest(training, fit.indicator_set, settings, code_version)
     with tracking(tracking_uri):
         client = MlflowClient(tracking_uri=tracking_uri, registry_uri=tracking_uri)
+        _experiment(client, experiment, tracking_uri, str(cfg.experiment_description))
+        identical = _identical_version(client, name, version_key)
+        if identical is not None:
+            return _reused_run(client, name, alias, identical, evaluation.auc)
         champion_before, champion_auc = _champion(client, name, alias, training, settings)
-        if client.get_experiment_by_name(experiment) is None:
-            client.create_experiment(experiment, artifact_location=artifact_location(tracking_uri))
         exp = mlflow.set_experiment(experiment)
-        with mlflow.start_run(run_name=f"{fit.indicator_set} ({len(fit.missions)} missions)") as run:
-            logged = {"indicator_set": fit.indicator_set, "indicators": ",".join(fit.columns),
-                      "missions_used": len(fit.missions), "cluster": fit.cluster, "clusters": fit.clusters,
-                      "evaluation_scheme": evaluation.scheme, "fpr_limit": evaluation.fpr_limit, **params}
-            mlflow.log_params({k: v if isinstance(v, (str, int, float)) else json.dumps(v, default=str)
-                               for k, v in logged.items()})
+        with mlflow.start_run(run_name=f"{fit.indicator_set} · {len(fit.missions)} missions · {data_digest[:8]}",
+                              description=_run_description(fit, evaluation, data_digest), tags=dict(tags or {})) as run:
+            calibrations = training.attrs.get(METADATA_NAME, {}).get("calibration_versions", {})
+            logged, long_values = _parameters({
+                "indicator_set": fit.indicator_set, "indicators": ",".join(fit.columns),
+                "missions_used": len(fit.missions), "cluster": fit.cluster, "clusters": fit.clusters,
+                "evaluation_scheme": evaluation.scheme, "fpr_limit": evaluation.fpr_limit,
+                "code_version": code_version, "calibration_versions": calibrations,
+                TRAINING_DIGEST: data_digest, FIT_DIGEST: version_key, **params})
+            mlflow.log_params(logged)
+            for key, value in long_values.items():
+                mlflow.log_dict(value, f"params/{key}.json")
+            dataset = mlflow.data.from_pandas(training, name=f"training set ({len(fit.missions)} missions)",
+                                              targets="fault", digest=data_digest)
+            with _integer_labels_never_missing():
+                mlflow.log_input(dataset, context="training")
             mlflow.log_dict({"missions": list(fit.missions)}, "missions.json")
-            mlflow.log_metrics(_metrics(evaluation))
             mlflow.log_dict(evaluation.as_json(), "evaluation.json")
             mlflow.log_table(fit.coefficients, "coefficients.json")
             with tempfile.TemporaryDirectory() as tmp:
@@ -244,10 +407,14 @@ def log_classifier(fit: ClassifierFit, evaluation: ClassifierEvaluation, *, trac
                 fit.coefficients.to_csv(table, index=False)
                 mlflow.log_artifact(str(table))
             mlflow.log_artifact(str(roc_path), "figures")
-            if sigmoid_path is not None:
-                mlflow.log_artifact(str(sigmoid_path), "figures")
-            info = mlflow.statsmodels.log_model(fit.results, name="model", registered_model_name=name,
-                                                remove_data=True)
+            mlflow.log_artifact(str(sigmoid_path), "figures")
+            example = _input_example(fit, training, int(cfg.input_example_rows))
+            info = mlflow.statsmodels.log_model(
+                fit.results, name=name, registered_model_name=name, remove_data=True, input_example=example,
+                signature=infer_signature(example, pd.Series(np.asarray(fit.results.predict(example), dtype=float),
+                                                            name="fault_probability")))
+            with _integer_labels_never_missing():
+                mlflow.log_metrics(_metrics(evaluation), model_id=info.model_id, dataset=dataset)
             version = str(info.registered_model_version)
         tolerance = float(cfg.auc_tolerance)
         lost_race_to = None
@@ -271,10 +438,14 @@ def log_classifier(fit: ClassifierFit, evaluation: ClassifierEvaluation, *, trac
         if champion_auc is not None:
             client.log_metric(run.info.run_id, "champion_auc_before", champion_auc)
         client.log_metric(run.info.run_id, "promoted", 1.0 if promote else 0.0)
-        client.set_model_version_tag(name, version, "lomo_auc", f"{evaluation.auc:.6f}")
-        client.set_model_version_tag(name, version, "role", decision)
-        client.set_model_version_tag(name, version, "champion_auc_before",
-                                     "none" if champion_auc is None else f"{champion_auc:.6f}")
+        client.update_registered_model(name, description=model_description(fit.indicator_set, settings))
+        client.update_model_version(name, version, description=_version_description(
+            evaluation, promote, champion_before, champion_auc, lost_race_to))
+        for key, value in {"lomo_auc": f"{evaluation.auc:.6f}", "role": decision,
+                           "champion_auc_before": "none" if champion_auc is None else f"{champion_auc:.6f}",
+                           FIT_DIGEST: version_key, TRAINING_DIGEST: data_digest, "code_version": code_version,
+                           "missions": str(len(fit.missions))}.items():
+            client.set_model_version_tag(name, version, key, value)
     return ClassifierRun(run.info.run_id, exp.experiment_id, name, version, promote, evaluation.auc, champion_auc,
                          champion_before, f"#/experiments/{exp.experiment_id}/runs/{run.info.run_id}",
                          f"models:/{name}/{version}", lost_race_to)
@@ -294,6 +465,9 @@ def artifact_location(tracking_uri: str) -> str | None:
     return (Path(tracking_uri[len("sqlite:///"):]).resolve().parent / "artifacts").as_uri()
 
 
-def ui_command(tracking_uri: str) -> str:
-    """The shell command that shows the store: ``mlflow ui --backend-store-uri <uri>``."""
-    return f"mlflow ui --backend-store-uri {tracking_uri}"
+def ui_command(tracking_uri: str, *, executable: str = "mlflow") -> str:
+    """The shell command that shows the store: one web worker and no job runner. By default ``mlflow ui``
+    starts four workers and a job runner with eight consumers for GenAI evaluations, which nothing here uses:
+    16 processes, 3.5 GiB resident on two cores; so, two processes and 0.5 GiB."""
+    return (f"MLFLOW_SERVER_ENABLE_JOB_EXECUTION=false {executable} ui --backend-store-uri {tracking_uri} "
+            f"--workers 1")

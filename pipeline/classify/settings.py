@@ -73,6 +73,8 @@ class MlflowSettings:
     """The tracking store, names and champion rule (``mlflow:``)."""
 
     experiment: str
+    experiment_description: str
+    input_example_rows: int
     model_name: str
     tracking_uri: str
     tracking_uri_env: str

@@ -44,8 +44,8 @@ def refit(uri: str, indicator: str, figures_dir: str):
     training = synthetic_training(settings)
     return log_classifier(fit_classifier(training, "simulated", settings),
                           evaluate_classifier(training, "simulated", settings), tracking_uri=uri,
-                          experiment="promotion-race", params={"indicator": indicator}, figures_dir=figures_dir,
-                          settings=settings)
+                          experiment="promotion-race", code_version="test", params={"indicator": indicator},
+                          figures_dir=figures_dir, settings=settings)
 
 
 if __name__ == "__main__":
