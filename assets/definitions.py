@@ -13,6 +13,7 @@ from typing import Any
 import dagster as dg
 
 from assets import checks, mission_assets
+from assets.catalogue import described
 from assets.io_managers import MissionStoreIOManager
 from assets.jobs import mission_job, pooled_job
 from assets.pooled_assets import build_classifiers, build_evaluation, training_set
@@ -51,11 +52,12 @@ def build_resources(settings: DagsterSettings) -> dict[str, Any]:
 @dg.definitions
 def defs() -> dg.Definitions:
     settings = load_dagster_settings()
-    indicator_sets = list(load_classifier_settings().indicator_sets)
+    classifier = load_classifier_settings()
+    indicator_sets = list(classifier.indicator_sets)
     return dg.Definitions(
-        assets=[mission_assets.raw_log, mission_assets.tables, mission_assets.calibration_and_diagnosis,
-                mission_assets.simulated_pitch_and_residuals, training_set, build_classifiers(indicator_sets),
-                build_evaluation(indicator_sets)],
+        assets=described([mission_assets.raw_log, mission_assets.tables, mission_assets.calibration_and_diagnosis,
+                          mission_assets.simulated_pitch_and_residuals, training_set,
+                          build_classifiers(indicator_sets), build_evaluation(indicator_sets)], settings, classifier),
         asset_checks=[checks.state_table_schema, checks.control_table_schema],
         jobs=[mission_job, pooled_job],
         sensors=build_sensors(settings),

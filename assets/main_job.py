@@ -215,8 +215,9 @@ def print_summary(instance: dg.DagsterInstance, missions: Sequence[str], setting
               f"{'v' + str(meta['model version']):>8s}  {'yes' if meta['champion'] else 'no'}")
     mlflow = configured(settings, "mlflow")
     print("\nOpen the UIs:")
-    print(f"   Dagster: DAGSTER_HOME={os.environ['DAGSTER_HOME']} .venv/bin/dagster dev -w workspace.yaml")
-    print(f"   MLflow:  .venv/bin/{ui_command(mlflow.tracking_uri)} --port {settings.mlflow_ui_port}")
+    print(f"   Dagster: DAGSTER_HOME={os.environ['DAGSTER_HOME']} .venv/bin/dg dev -w workspace.yaml "
+          f"-p {settings.dagster_ui_port}")
+    print(f"   MLflow:  {ui_command(mlflow.tracking_uri, executable='.venv/bin/mlflow')} --port {settings.mlflow_ui_port}")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

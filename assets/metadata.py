@@ -5,14 +5,16 @@ Figures are embedded as ``data:`` URIs so that the UI shows them wherever the st
 from __future__ import annotations
 
 import base64
+import math
 import re
 from contextlib import contextmanager
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Iterator, Mapping, Sequence
+from typing import Any, Iterator, Mapping, Sequence
 
 import dagster as dg
 
+from assets.settings import load_dagster_settings
 from pipeline.errors import LrauvFddError
 
 _MARKDOWN_IMAGE = re.compile(r"!\[([^\]]*)\]\(([^)]+\.png)\)")
@@ -65,13 +67,43 @@ def time_span(times_s: Sequence[float]) -> dict[str, dg.MetadataValue]:
         return {"time span": dg.MetadataValue.text("empty")}
     start, end = float(times_s[0]), float(times_s[-1])
     return {"start (UTC)": dg.MetadataValue.text(utc(start)), "end (UTC)": dg.MetadataValue.text(utc(end)),
-            "duration [h]": dg.MetadataValue.float(round((end - start) / 3600.0, 3))}
+            "duration [h]": dg.MetadataValue.float((end - start) / 3600.0)}
 
 
-def column_schema(units: Mapping[str, str], dtypes: Mapping[str, object]) -> dg.TableSchema:
-    """A table's columns with their units (as the UI shows ``dagster/column_schema``)."""
-    return dg.TableSchema(columns=[dg.TableColumn(name, str(dtypes.get(name, "?")), description=f"[{unit}]")
-                                   for name, unit in units.items()])
+_UNIT_TYPES = {"bool": "bool", "text": "string", "0/1": "int64", "index": "int64"}
+"""The column type a unit implies, for a schema declared before the table exists; other units are floats."""
+
+
+def column_schema(units: Mapping[str, str], meanings: Mapping[str, str],
+                  dtypes: Mapping[str, object] | None = None) -> dg.TableSchema:
+    """A table's columns with their meanings and units (as the UI shows ``dagster/column_schema``): of a
+    materialised table with its ``dtypes``, else as declared (types from the units)."""
+    return dg.TableSchema(columns=[
+        dg.TableColumn(name, str(dtypes[name]) if dtypes else _UNIT_TYPES.get(unit, "float64"),
+                       description=f"{meanings[name]} [{unit}]")
+        for name, unit in units.items()])
+
+
+def shown(metadata: Mapping[str, Any], digits: int | None = None) -> dict[str, Any]:
+    """``metadata`` as the UI should show it: every float (plain, ``MetadataValue.float`` or inside a JSON
+    value) to ``digits`` significant digits (default ``catalogue.float_digits`` of the settings); the UI
+    shows floats as they are, and 17 digits of a held-out RMSE say nothing."""
+    digits = load_dagster_settings().float_digits if digits is None else digits
+
+    def value(item: Any) -> Any:
+        if isinstance(item, float):
+            return float(f"{item:.{digits}g}") if math.isfinite(item) else item
+        if isinstance(item, dict):
+            return {k: value(v) for k, v in item.items()}
+        if isinstance(item, list):
+            return [value(v) for v in item]
+        if isinstance(item, dg.FloatMetadataValue) and item.value is not None:
+            return dg.MetadataValue.float(value(float(item.value)))
+        if isinstance(item, dg.JsonMetadataValue):
+            return dg.MetadataValue.json(value(item.data))
+        return item
+
+    return {key: value(item) for key, item in metadata.items()}
 
 
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:

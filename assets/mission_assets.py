@@ -8,13 +8,15 @@ from pathlib import Path
 import dagster as dg
 import pandas as pd
 
-from assets.checks import calibration_check_results, calibration_check_specs
+from assets.checks import (calibration_check_results, calibration_check_specs, diagnosis_check_results,
+                           diagnosis_check_specs, residual_check_results, residual_check_specs)
 from assets.jobs import MISSION_GROUP
-from assets.metadata import column_schema, embed_figures, encode_png, figures_markdown, one_line_errors, time_span
+from assets.metadata import (column_schema, embed_figures, encode_png, figures_markdown, one_line_errors, shown,
+                             time_span)
 from assets.partitions import missions
 from assets.resources import ArchiveResource, VehiclesResource
 from assets.settings import load_dagster_settings
-from pipeline.archive import METADATA_NAME, LogIdentity, identify_log, tables_of
+from pipeline.archive import COLUMN_MEANINGS, METADATA_NAME, LogIdentity, identify_log, tables_of
 from pipeline.calibration import Calibration
 from pipeline.calibration_settings import load_calibration_settings
 from pipeline.diagnose.report import write_report
@@ -25,23 +27,25 @@ DOCUMENTS = "document_io_manager"
 
 
 @dg.asset(partitions_def=missions, io_manager_key=DOCUMENTS, group_name=MISSION_GROUP, kinds={"netcdf"},
-          description="The mission's raw log in the archive, identified once: path, size, SHA-256, vehicle.")
+          tags={"stage": "ingest"}, description="The mission's raw log in the archive, identified once: path, size, SHA-256, vehicle.")
 def raw_log(context: dg.AssetExecutionContext, archive: ArchiveResource) -> dg.Output[LogIdentity]:
     mission = context.partition_key
     with one_line_errors(mission):
         log = identify_log(archive.log(mission))
         if log.mission_id != mission:
             raise ArchiveError(log.path, f"the log is mission {log.mission_id}, not the partition {mission}")
-    return dg.Output(log, metadata={
+    return dg.Output(log, metadata=shown({
         "log path": dg.MetadataValue.path(str(log.path)),
-        "size [MiB]": dg.MetadataValue.float(round(log.size_bytes / 2**20, 3)),
-        "sha256": log.sha256, "vehicle": str(log.vehicle)})
+        "size [MiB]": dg.MetadataValue.float(log.size_bytes / 2**20),
+        "sha256": log.sha256, "vehicle": str(log.vehicle)}))
 
 
 @dg.multi_asset(
     partitions_def=missions, group_name=MISSION_GROUP,
-    outs={"state_table": dg.AssetOut(kinds={"parquet"}, description="Vehicle state on the 0.4 s grid, SI units."),
-          "control_table": dg.AssetOut(kinds={"parquet"}, description="Actuators and commands on the same grid.")},
+    outs={"state_table": dg.AssetOut(kinds={"parquet"}, tags={"stage": "ingest"},
+                                     description="Vehicle state on the 0.4 s grid, SI units."),
+          "control_table": dg.AssetOut(kinds={"parquet"}, tags={"stage": "ingest"},
+                                       description="Actuators and commands on the same grid.")},
 )
 def tables(context: dg.AssetExecutionContext, raw_log: LogIdentity, archive: ArchiveResource,
            vehicles: VehiclesResource):
@@ -51,22 +55,22 @@ def tables(context: dg.AssetExecutionContext, raw_log: LogIdentity, archive: Arc
     meta = built.metadata
     for name, frame in (("state", built.state), ("control", built.control)):
         frame.attrs[METADATA_NAME] = meta
-        yield dg.Output(frame, output_name=f"{name}_table", metadata={
+        yield dg.Output(frame, output_name=f"{name}_table", metadata=shown({
             **time_span(frame["time"].to_numpy()),
             "valid rows": meta["valid_rows"][name],
             "missing columns": ", ".join(meta["missing_columns"][name]) or "none",
-            "dagster/column_schema": column_schema(meta["units"][name], frame.dtypes.to_dict()),
+            "dagster/column_schema": column_schema(meta["units"][name], COLUMN_MEANINGS, frame.dtypes.to_dict()),
             **({"fault rows": int(frame["fault"].sum()), "vehicle": str(meta["vehicle"])} if name == "state" else {}),
-        })
+        }))
 
 
 @dg.multi_asset(
     partitions_def=missions, group_name=MISSION_GROUP,
-    outs={"calibration": dg.AssetOut(io_manager_key=DOCUMENTS, kinds={"yaml"},
+    outs={"calibration": dg.AssetOut(io_manager_key=DOCUMENTS, kinds={"yaml"}, tags={"stage": "calibration"},
                                      description="Calibrated model extensions (coefficients and offsets) and version."),
-          "diagnosis": dg.AssetOut(io_manager_key=DOCUMENTS, kinds={"markdown"},
+          "diagnosis": dg.AssetOut(io_manager_key=DOCUMENTS, kinds={"markdown"}, tags={"stage": "calibration"},
                                    description="The diagnosis report: named causes, held-out gain, figures.")},
-    check_specs=calibration_check_specs(), pool="calibration",
+    check_specs=calibration_check_specs() + diagnosis_check_specs(), pool="calibration",
 )
 def calibration_and_diagnosis(context: dg.AssetExecutionContext, state_table: pd.DataFrame,
                               control_table: pd.DataFrame, vehicles: VehiclesResource):
@@ -85,10 +89,10 @@ def calibration_and_diagnosis(context: dg.AssetExecutionContext, state_table: pd
     summary = diagnosis.as_json()
     held = summary["heldout"]
     causes = ", ".join(f"{c['name']} {c['estimate']:.3g} {c['unit']}" for c in summary["causes"]) or "none"
-    yield dg.Output(calibration, output_name="calibration", metadata={
+    yield dg.Output(calibration, output_name="calibration", metadata=shown({
         "version": calibration.version, "vehicle": vehicle.name, "named causes": causes,
-        "extensions": dg.MetadataValue.json(summary["parameters"])})
-    yield dg.Output({"summary": summary, "report": report, "figures": figures}, output_name="diagnosis", metadata={
+        "extensions": dg.MetadataValue.json(summary["parameters"])}))
+    yield dg.Output({"summary": summary, "report": report, "figures": figures}, output_name="diagnosis", metadata=shown({
         "named causes": causes,
         "windows used": summary["windows_used"],
         "model": summary["adequacy"]["verdict"],
@@ -96,8 +100,9 @@ def calibration_and_diagnosis(context: dg.AssetExecutionContext, state_table: pd
         "pitch RMSE after [deg]": float(held.get("pitch_rmse_deg_after", math.nan)),
         "cannot tell apart": "; ".join(" ~ ".join(c) for c in summary["equivalence_classes"]) or "none",
         "report": dg.MetadataValue.md(embed_figures(report, figures)),
-    })
+    }))
     yield from calibration_check_results(diagnosis, calibration_settings, settings.heldout_gain_tolerance_deg)
+    yield from diagnosis_check_results(diagnosis, calibration_settings)
 
 
 SIMULATED_COLUMNS = ("mission", "time", "pitch_deg", "pitch_sim_deg", "depth_rate_m_s", "depth_rate_sim_m_s",
@@ -106,32 +111,38 @@ SIMULATED_COLUMNS = ("mission", "time", "pitch_deg", "pitch_sim_deg", "depth_rat
 
 @dg.multi_asset(
     partitions_def=missions, group_name=MISSION_GROUP,
-    outs={"simulated_pitch": dg.AssetOut(kinds={"parquet"},
+    outs={"simulated_pitch": dg.AssetOut(kinds={"parquet"}, tags={"stage": "residuals"},
                                          description="The calibrated model's pitch and depth rate over the whole mission."),
-          "residuals": dg.AssetOut(kinds={"parquet"},
+          "residuals": dg.AssetOut(kinds={"parquet"}, tags={"stage": "residuals"},
                                    description="Observed − simulated pitch and depth rate with fault labels, per sample.")},
+    check_specs=residual_check_specs(),
 )
 def simulated_pitch_and_residuals(context: dg.AssetExecutionContext, state_table: pd.DataFrame,
                                   control_table: pd.DataFrame, calibration: Calibration,
                                   vehicles: VehiclesResource):
     """Simulate the calibrated model over the mission (`pipeline.runner.residuals`)."""
     from pipeline.classify import load_classifier_settings, mission_figures
+    from pipeline.classify.residuals import RESIDUAL_MEANINGS, RESIDUAL_UNITS
 
     mission = context.partition_key
+    classifier = load_classifier_settings()
     with one_line_errors(mission), tempfile.TemporaryDirectory() as tmp:
         mission_tables = tables_of(state_table, control_table, mission)
         vehicle = vehicles.config_for(mission_tables.metadata.get("vehicle"))
-        frame = residuals(mission_tables, vehicle, calibration, load_calibration_settings(),
-                          load_classifier_settings())
+        frame = residuals(mission_tables, vehicle, calibration, load_calibration_settings(), classifier)
         figures = {p.name: encode_png(p) for p in mission_figures(frame, Path(tmp))}
     usable = frame["usable"].to_numpy(bool)
     residual = frame["pitch_residual_deg"].to_numpy()[usable]
     rms = float((residual ** 2).mean() ** 0.5) if residual.size else float("nan")
     simulated = frame[[c for c in SIMULATED_COLUMNS if c in frame.columns]]
-    yield dg.Output(simulated, output_name="simulated_pitch", metadata={
+    yield dg.Output(simulated, output_name="simulated_pitch", metadata=shown({
         **time_span(frame["time"].to_numpy()), "usable rows": int(usable.sum()),
-        "calibration version": calibration.version})
-    yield dg.Output(frame, output_name="residuals", metadata={
+        "calibration version": calibration.version,
+        "dagster/column_schema": column_schema({c: RESIDUAL_UNITS[c] for c in simulated.columns}, RESIDUAL_MEANINGS,
+                                               simulated.dtypes.to_dict())}))
+    yield dg.Output(frame, output_name="residuals", metadata=shown({
         **time_span(frame["time"].to_numpy()), "usable rows": int(usable.sum()),
         "fault rows": int(frame["fault"].sum()), "fault episodes": int(frame.loc[frame["fault"].astype(bool), "episode"].nunique()),
-        "pitch residual RMS, usable [deg]": rms, "figures": figures_markdown(figures)})
+        "pitch residual RMS, usable [deg]": rms, "figures": figures_markdown(figures),
+        "dagster/column_schema": column_schema(RESIDUAL_UNITS, RESIDUAL_MEANINGS, frame.dtypes.to_dict())}))
+    yield from residual_check_results(frame, classifier)

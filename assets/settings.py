@@ -39,6 +39,10 @@ class DagsterSettings:
     timezone: str
     pooled_interval_s: int
     automation_running: bool
+    owners: tuple[str, ...]
+    asset_tags: Mapping[str, str]
+    float_digits: int
+    dagster_ui_port: int
     code_version: str
     reference_table: Mapping[str, Mapping[str, float]]
     heldout_gain_tolerance_deg: float
@@ -98,6 +102,11 @@ def load_dagster_settings(path: str | Path | None = None) -> DagsterSettings:
     automation = _section(data, "automation", ("sensor_interval_s", "nightly_cron", "timezone",
                                                "pooled_interval_s", "default_status"), path)
     checks = _section(data, "checks", ("heldout_gain_tolerance_deg",), path)
+    catalogue = _section(data, "catalogue", ("owners", "tags", "float_digits", "dagster_ui_port"), path)
+    if not isinstance(catalogue["owners"], list) or not all(isinstance(o, str) for o in catalogue["owners"]):
+        raise ConfigError(path, "catalogue.owners: expected a list of team:<name> or e-mail addresses")
+    if not isinstance(catalogue["tags"], dict):
+        raise ConfigError(path, "catalogue.tags: expected a mapping of tag names to values")
     if automation["default_status"] not in ("stopped", "running"):
         raise ConfigError(path, "automation.default_status: expected stopped or running")
     reference = data.get("reference_table_3_4")
@@ -117,6 +126,7 @@ def load_dagster_settings(path: str | Path | None = None) -> DagsterSettings:
         ui_port = int(_override(mlflow, "ui_port", "ui_port_env"))
         intervals = int(automation["sensor_interval_s"]), int(automation["pooled_interval_s"])
         tolerance = float(checks["heldout_gain_tolerance_deg"])
+        float_digits, dagster_ui_port = int(catalogue["float_digits"]), int(catalogue["dagster_ui_port"])
     except (TypeError, ValueError) as exc:
         raise ConfigError(path, f"expected a number ({exc})") from None
     resolved = {"archive_root": str(_path(_override(archive, "root"), data_folder)), "archive_layout": layout,
@@ -139,6 +149,10 @@ def load_dagster_settings(path: str | Path | None = None) -> DagsterSettings:
         timezone=str(automation["timezone"]),
         pooled_interval_s=intervals[1],
         automation_running=automation["default_status"] == "running",
+        owners=tuple(catalogue["owners"]),
+        asset_tags=MappingProxyType({str(k): str(v) for k, v in catalogue["tags"].items()}),
+        float_digits=float_digits,
+        dagster_ui_port=dagster_ui_port,
         code_version=str(data.get("code_version", "")),
         reference_table=MappingProxyType({k: MappingProxyType(dict(v)) for k, v in reference.items()}),
         heldout_gain_tolerance_deg=tolerance,

@@ -32,6 +32,11 @@ automation:
   pooled_interval_s: 120             # how often the pooled-refit sensor looks for new residuals
   default_status: stopped            # sensors and schedule after a fresh start: stopped or running (the UI's
                                      # toggles are kept in DAGSTER_HOME across restarts)
+catalogue:                           # what the UIs show about the assets and runs
+  owners: ["team:lrauv-fdd"]         # owners of every asset: team:<name> or an e-mail address
+  tags: {project: lrauv-fdd, platform: tethys-lrauv}   # tags of every asset (each asset adds its `stage`)
+  float_digits: 4                    # significant digits of the floats in the Dagster UI's metadata
+  dagster_ui_port: 3000              # for the printed `dg dev` command and the Dagster run links on MLflow runs
 code_version: "1"                    # recorded in every calibration file; bump when pipeline/ changes results
 reference_table_3_4:                 # Raanan et al. 2014, Table 3.4: ROC optimal operating points
   simulated: {tpr: 0.9005, fpr: 0.0000, threshold: 0.6971, auc: 0.9908}

@@ -39,8 +39,48 @@ def test_definitions_hold_the_assets_partitions_jobs_and_automation():
     assert load_defs().executor.name == "multiprocess"
     for name in ("archive", "vehicles", "mlflow"):
         assert isinstance(load_defs().resources[name], dg.ConfigurableResource)
-    checks = {key.name for key in graph.asset_check_keys}
-    assert {"schema_and_units", "converged", "heldout_gain_not_negative", "auc_not_below_champion"} <= checks
+    checks = {(key.asset_key.to_user_string(), key.name) for key in graph.asset_check_keys}
+    assert {("state_table", "schema_and_units"), ("calibration", "converged"),
+            ("calibration", "heldout_gain_not_negative"), ("diagnosis", "model_adequate"),
+            ("diagnosis", "causes_within_bounds"), ("residuals", "usable_samples_finite"),
+            ("residuals", "no_runaway_values"), ("classifier_simulated", "auc_not_below_champion")} <= checks
+
+
+TABLES = ("state_table", "control_table", "simulated_pitch", "residuals", "training_set")
+
+
+def test_every_asset_has_owners_tags_kinds_code_and_every_table_its_column_meanings():
+    settings = load_dagster_settings()
+    graph = load_defs().resolve_asset_graph()
+    for key in graph.get_all_asset_keys():
+        node, name = graph.get(key), key.to_user_string()
+        assert list(node.owners) == list(settings.owners) and settings.owners, name
+        assert dict(settings.asset_tags).items() <= node.tags.items() and node.tags.get("stage"), name
+        assert node.kinds, name
+        (reference,) = node.metadata["dagster/code_references"].code_references
+        source = Path(reference.file_path)
+        assert source.is_file() and source.parent.name == "assets", (name, source)
+        line = source.read_text().splitlines()[reference.line_number - 1].strip()
+        assert line.startswith(("@dg.", "def ")), (name, reference)  # where the computing function is defined
+        schema = node.metadata.get("dagster/column_schema")
+        assert (schema is not None) == (name in TABLES), name
+        for column in schema.columns if schema else ():
+            meaning, unit = column.description.rsplit(" [", 1)
+            assert len(meaning.split()) >= 2 and unit.endswith("]"), (name, column)
+
+
+def test_bad_catalogue_settings_are_one_line_errors(tmp_path):
+    data = yaml.safe_load((PROJECT / "configs" / "dagster" / "settings.yaml").read_text())
+    data["catalogue"]["owners"] = "team:lrauv-fdd"  # a string, not a list
+    path = tmp_path / "settings.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError) as error:
+        load_dagster_settings(path)
+    assert str(error.value).startswith(str(path)) and "catalogue.owners" in str(error.value)
+    del data["catalogue"]
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match="catalogue: missing section"):
+        load_dagster_settings(path)
 
 
 def test_settings_resolve_paths_and_take_environment_overrides(monkeypatch, tmp_path):

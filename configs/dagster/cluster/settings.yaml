@@ -29,6 +29,11 @@ automation:
   timezone: UTC
   pooled_interval_s: 600
   default_status: running            # a cluster runs its sensors and schedule from the first deployment
+catalogue:
+  owners: ["team:lrauv-fdd"]
+  tags: {project: lrauv-fdd, platform: tethys-lrauv}
+  float_digits: 4
+  dagster_ui_port: 3000
 code_version: "1"
 reference_table_3_4:
   simulated: {tpr: 0.9005, fpr: 0.0000, threshold: 0.6971, auc: 0.9908}
