@@ -213,10 +213,12 @@ def _metrics(evaluation: ClassifierEvaluation) -> dict[str, float]:
 
 
 def training_digest(training: pd.DataFrame) -> str:
-    """Content hash of a training set, its columns and rows in order (16 hex digits): the digest of the dataset
+    """Content hash of a training set, its columns and its rows by mission and time (16 hex digits; the order
+    in which the missions were pooled does not change what was trained on): the digest of the dataset
     logged with each run."""
+    rows = training.sort_values(["mission", "time"], kind="stable")
     digest = hashlib.sha256(json.dumps([str(c) for c in training.columns]).encode())
-    digest.update(pd.util.hash_pandas_object(training, index=False).to_numpy().tobytes())
+    digest.update(pd.util.hash_pandas_object(rows, index=False).to_numpy().tobytes())
     return digest.hexdigest()[:16]
 
 

@@ -1,15 +1,28 @@
 """Per-mission assets of two synthesised missions and the pooled assets after them, through real
 `dagster.materialize` runs, Parquet and JSON files, and a real MLflow SQLite store; one mission alone with
-another registered but not materialised; a corrupt log failing alone with a one-line error."""
+another registered but not materialised; a corrupt log failing alone with a one-line error; the diagnosis
+and residual checks on real values, broken on purpose; an identical pooled refit registering nothing."""
+import dataclasses
+import json
 import shutil
 
 import dagster as dg
+import mlflow
+import numpy as np
 import pandas as pd
 import pytest
 from mlflow import MlflowClient
 
-from conftest import all_assets, make_resources, materialise_mission
-from pipeline.archive import CONTROL_UNITS, STATE_UNITS, read_tables
+from assets.checks import diagnosis_check_results, residual_check_results
+from assets.settings import load_dagster_settings
+from conftest import VEHICLES, all_assets, make_resources, materialise_mission
+from pipeline.archive import CONTROL_UNITS, STATE_UNITS, read_frame, tables_of
+from pipeline.calibration_settings import load_calibration_settings
+from pipeline.classify import load_classifier_settings
+from pipeline.classify.registry import EXPERIMENT_KIND, tracking
+from pipeline.diagnose.adequacy import INADEQUATE
+from pipeline.runner import calibrate
+from pipeline.vehicle.config import load_vehicle_config
 
 MISSION_ASSETS = ("raw_log", "state_table", "control_table", "calibration", "diagnosis", "simulated_pitch", "residuals")
 
@@ -36,7 +49,15 @@ def test_every_mission_asset_is_materialised_with_its_metadata(materialised, sto
         assert diagnosis["pitch RMSE after [deg]"] <= diagnosis["pitch RMSE before [deg]"]  # the check's promise
         assert "data:image/png;base64," in diagnosis["report"]
         assert "data:image/png;base64," in metadata(result, "residuals")["figures"]
-        assert all(check.passed for check in result.get_asset_check_evaluations())
+        for value in (diagnosis["pitch RMSE before [deg]"], metadata(result, "raw_log")["size [MiB]"]):
+            assert value == float(f"{value:.{load_dagster_settings().float_digits}g}")  # rounded for the UI
+        residual_schema = metadata(result, "residuals")["dagster/column_schema"]
+        assert {c.name: c.type for c in residual_schema.columns}["usable"] == "bool"
+        assert {c.name: c.description for c in residual_schema.columns}["pitch_residual_deg"].startswith("observed minus")
+        checks = {(c.asset_key.to_user_string(), c.check_name): c.passed for c in result.get_asset_check_evaluations()}
+        assert {("diagnosis", "model_adequate"), ("diagnosis", "causes_within_bounds"),
+                ("residuals", "usable_samples_finite"), ("residuals", "no_runaway_values")} <= set(checks)
+        assert all(checks.values()), checks
     # a 1.5 deg elevator offset is named by any working diagnosis (the diagnosis' own tests cover the rest)
     tethys = next(m for m in mission_ids if m.startswith("tethys"))
     assert "elevator_offset" in metadata(materialised[tethys], "diagnosis")["named causes"]
@@ -81,6 +102,100 @@ def test_pooled_assets_over_two_missions_register_classifiers_in_mlflow(pooled, 
     assert "Table 3.4 AUC" in evaluation["classifiers"] and "0.9908" in evaluation["classifiers"]
     checks = {(c.asset_key.to_user_string(), c.check_name): c.passed for c in pooled.get_asset_check_evaluations()}
     assert checks[("classifier_simulated", "auc_not_below_champion")]
+
+
+def test_pooled_runs_log_dataset_signature_parameters_descriptions_and_the_dagster_run(
+        pooled, materialised, mlflow_uri, mission_ids):
+    """What a user compares in MLflow, read back through its client."""
+    settings = load_classifier_settings()
+    client = MlflowClient(tracking_uri=mlflow_uri, registry_uri=mlflow_uri)
+    calibrations = {m: metadata(materialised[m], "calibration")["version"] for m in mission_ids}
+    for indicator_set in ("empirical", "simulated", "combined"):
+        meta = metadata(pooled, f"classifier_{indicator_set}")
+        name = settings.model_name(indicator_set)
+        version = client.get_model_version(name, meta["model version"])
+        run = client.get_run(version.run_id)
+        params = run.data.params
+        assert json.loads(params["calibration_versions"]) == calibrations
+        assert params["code_version"] == load_dagster_settings().code_version
+        assert run.data.tags["dagster_run_url"].endswith(f"/runs/{pooled.run_id}")
+        assert indicator_set in run.info.run_name and params["training_digest"][:8] in run.info.run_name
+        assert run.data.tags["mlflow.note.content"].startswith(f"The {indicator_set} classifier fitted on 2 missions")
+        (dataset,) = run.inputs.dataset_inputs
+        assert dataset.dataset.digest == params["training_digest"] == version.tags["training_digest"]
+        assert json.loads(dataset.dataset.schema)["mlflow_colspec"]
+        with tracking(mlflow_uri):
+            info = mlflow.models.get_model_info(f"models:/{name}/{version.version}")
+            example = mlflow.models.Model.load(info.model_uri).load_input_example()
+        assert info.name == name
+        assert info.signature.inputs.input_names() == list(example.columns) and example.columns[0] == "const"
+        assert set(example.columns[1:]) <= set(settings.indicator_columns(indicator_set))
+        assert version.description.startswith("Leave-one-mission-out AUC")
+        assert settings.indicator_columns(indicator_set)[0] in client.get_registered_model(name).description
+    experiment = client.get_experiment(run.info.experiment_id)
+    assert experiment.tags[EXPERIMENT_KIND[0]] == EXPERIMENT_KIND[1] and experiment.tags["mlflow.note.content"]
+
+
+def test_an_identical_pooled_refit_registers_nothing_new(pooled, instance, resources, mlflow_uri):
+    settings = load_classifier_settings()
+    client = MlflowClient(tracking_uri=mlflow_uri, registry_uri=mlflow_uri)
+    names = [settings.model_name(s) for s in ("empirical", "simulated", "combined")]
+    versions = {n: len(client.search_model_versions(f"name = '{n}'")) for n in names}
+    experiment = client.get_experiment_by_name("lrauv-fdd-tests").experiment_id
+    runs = len(client.search_runs([experiment]))
+    again = dg.materialize(all_assets(), instance=instance, resources=resources,
+                           selection=dg.AssetSelection.groups("pooled"))
+    assert again.success
+    for indicator_set, name in zip(("empirical", "simulated", "combined"), names):
+        before, after = metadata(pooled, f"classifier_{indicator_set}"), metadata(again, f"classifier_{indicator_set}")
+        assert after["model version"] == before["model version"] and after["champion"] == before["champion"]
+        assert after["registry"].startswith("identical refit")
+        assert len(client.search_model_versions(f"name = '{name}'")) == versions[name]
+    assert len(client.search_runs([experiment])) == runs
+
+
+def stored_residuals(store, mission: str) -> pd.DataFrame:
+    return read_frame(store / "residuals" / f"{mission}.parquet", "residuals")
+
+
+def test_residual_checks_fail_on_a_nan_or_a_runaway_in_a_usable_sample(materialised, store, mission_ids):
+    settings = load_classifier_settings()
+    frame = stored_residuals(store, mission_ids[0])
+    assert [r.passed for r in residual_check_results(frame, settings)] == [True, True]
+    usable, unusable = frame.index[frame["usable"]], frame.index[~frame["usable"]]
+    nan = frame.copy()
+    nan.loc[usable[10], "pitch_prediction_error_deg"] = np.nan
+    finite, bounded = residual_check_results(nan, settings)
+    assert not finite.passed and finite.metadata["not finite"].value == "pitch_prediction_error_deg (1)"
+    assert bounded.passed
+    runaway = frame.copy()
+    runaway.loc[usable[10], "pitch_residual_deg"] = 2 * settings.residuals.divergence_pitch_residual_deg
+    finite, bounded = residual_check_results(runaway, settings)
+    assert finite.passed and not bounded.passed and "pitch_residual_deg" in bounded.metadata["beyond the limits"].value
+    if len(unusable):  # an unusable sample is no classifier's input: NaN there is expected
+        ignored = frame.copy()
+        ignored.loc[unusable[0], ["pitch_residual_deg", "pitch_sim_deg"]] = [np.nan, 1e6]
+        assert [r.passed for r in residual_check_results(ignored, settings)] == [True, True]
+
+
+def test_diagnosis_checks_warn_on_an_inadequate_model_and_fail_on_a_cause_outside_its_bounds(materialised, store,
+                                                                                                mission_ids):
+    mission = next(m for m in mission_ids if m.startswith("tethys"))
+    tables = tables_of(read_frame(store / "state_table" / f"{mission}.parquet", "state"),
+                       read_frame(store / "control_table" / f"{mission}.parquet", "control"), mission)
+    settings = load_calibration_settings()
+    diagnosis, _ = calibrate(tables, load_vehicle_config(VEHICLES / "tethys.yaml"), settings, code_version="test")
+    assert [r.passed for r in diagnosis_check_results(diagnosis, settings)] == [True, True]
+    cause = next(c for c in diagnosis.causes if c.name == "elevator_offset")
+    low, high = settings.bound(cause.name)
+    for broken in (dataclasses.replace(cause, estimate=high, ci95=(cause.ci95[0], high)),
+                   dataclasses.replace(cause, ci95=(low - (high - low), cause.ci95[1])),
+                   dataclasses.replace(cause, estimate=float("nan"))):
+        verdict, bounds = diagnosis_check_results(dataclasses.replace(diagnosis, causes=(broken,)), settings)
+        assert verdict.passed and not bounds.passed and cause.name in bounds.metadata["problems"].value
+    inadequate = dataclasses.replace(diagnosis, adequacy=dataclasses.replace(diagnosis.adequacy, verdict=INADEQUATE))
+    verdict, bounds = diagnosis_check_results(inadequate, settings)
+    assert not verdict.passed and verdict.severity == dg.AssetCheckSeverity.WARN and bounds.passed
 
 
 def test_one_mission_with_another_registered_but_not_materialised(materialised, store, archive_root, mlflow_uri,

@@ -1,6 +1,8 @@
-"""End to end: `dagster dev -w workspace.yaml` on 127.0.0.1 with a temporary DAGSTER_HOME; over GraphQL the
+"""End to end: `dg dev -w workspace.yaml` on 127.0.0.1 with a temporary DAGSTER_HOME; over GraphQL the
 code location loads and lists the assets, a mission partition is added and its run (multiprocess executor,
-queued, launched by the daemon) succeeds; headless Chromium saves a screenshot of the asset graph."""
+queued, launched by the daemon) succeeds, then the pooled job's, and the MLflow client reads back the
+model's signature, its training set as a dataset and the link to the Dagster run; headless Chromium saves a
+screenshot of the asset graph."""
 import json
 import os
 import shutil
@@ -12,10 +14,15 @@ import time
 import urllib.request
 from pathlib import Path
 
+import mlflow
 import pytest
 from dagster_graphql import DagsterGraphQLClient
+from mlflow import MlflowClient
 
+from assets.settings import load_dagster_settings
 from conftest import START_S, synthesise
+from pipeline.classify import load_classifier_settings
+from pipeline.classify.registry import tracking
 from pipeline.synth import FaultRequest
 
 PROJECT = Path(__file__).resolve().parents[2]
@@ -54,7 +61,7 @@ def server(tmp_path_factory):
            "LRAUV_FDD_STORE": str(tmp / "store"), "LRAUV_FDD_MLFLOW_URI": f"sqlite:///{tmp / 'mlflow.db'}"}
     port = free_port()
     log = (tmp / "dagster-dev.log").open("w")
-    process = subprocess.Popen([str(Path(sys.executable).parent / "dagster"), "dev", "-w", "workspace.yaml",
+    process = subprocess.Popen([str(Path(sys.executable).parent / "dg"), "dev", "-w", "workspace.yaml",
                                 "-h", "127.0.0.1", "-p", str(port)], cwd=PROJECT, env=env, stdout=log,
                                stderr=subprocess.STDOUT, start_new_session=True)
     try:
@@ -65,7 +72,7 @@ def server(tmp_path_factory):
                 urllib.request.urlopen(f"http://127.0.0.1:{port}/server_info", timeout=5)
                 break
             except OSError:
-                assert time.monotonic() < deadline, "dagster dev did not answer in time"
+                assert time.monotonic() < deadline, "dg dev did not answer in time"
                 time.sleep(1.0)
         yield port, mission, tmp
     finally:
@@ -95,6 +102,19 @@ def test_code_location_loads_and_lists_the_assets(server):
             "training_set", "classifier_simulated", "classifier_evaluation"} <= keys
 
 
+def run_job(port: int, tmp: Path, job: str, tags: dict[str, str] | None = None) -> str:
+    """Submit ``job`` through the webserver and wait for its run to succeed; its run id."""
+    client = DagsterGraphQLClient("127.0.0.1", port_number=port)
+    run_id = client.submit_job_execution(job, repository_location_name=LOCATION, repository_name=REPOSITORY,
+                                         tags=tags or {})
+    deadline = time.monotonic() + RUN_S
+    while (status := client.get_run_status(run_id).value) not in ("SUCCESS", "FAILURE", "CANCELED"):
+        assert time.monotonic() < deadline, f"run {run_id} still {status}"
+        time.sleep(2.0)
+    assert status == "SUCCESS", (tmp / "dagster-dev.log").read_text()[-3000:]
+    return run_id
+
+
 def test_add_a_partition_launch_its_run_and_see_it_succeed(server):
     port, mission, tmp = server
     added = graphql(port, """mutation($name: String!, $key: String!, $repo: RepositorySelector!) {
@@ -103,15 +123,32 @@ def test_add_a_partition_launch_its_run_and_see_it_succeed(server):
                     {"name": "missions", "key": mission,
                      "repo": {"repositoryLocationName": LOCATION, "repositoryName": REPOSITORY}})
     assert added["addDynamicPartition"] == {"__typename": "AddDynamicPartitionSuccess", "partitionKey": mission}
-    client = DagsterGraphQLClient("127.0.0.1", port_number=port)
-    run_id = client.submit_job_execution("mission_job", repository_location_name=LOCATION,
-                                         repository_name=REPOSITORY, tags={"dagster/partition": mission})
-    deadline = time.monotonic() + RUN_S
-    while (status := client.get_run_status(run_id).value) not in ("SUCCESS", "FAILURE", "CANCELED"):
-        assert time.monotonic() < deadline, f"run {run_id} still {status}"
-        time.sleep(2.0)
-    assert status == "SUCCESS", (tmp / "dagster-dev.log").read_text()[-3000:]
+    run_job(port, tmp, "mission_job", {"dagster/partition": mission})
     assert (tmp / "store" / "residuals" / f"{mission}.parquet").is_file()
+
+
+def test_pooled_run_registers_a_model_with_signature_dataset_and_dagster_link(server):
+    """After the mission's run: the pooled job through the webserver, then MLflow read as a user would."""
+    port, mission, tmp = server
+    run_id = run_job(port, tmp, "pooled_job")
+    uri = f"sqlite:///{tmp / 'mlflow.db'}"
+    settings = load_classifier_settings()
+    client = MlflowClient(tracking_uri=uri, registry_uri=uri)
+    name = settings.model_name("simulated")
+    version = client.get_model_version_by_alias(name, settings.mlflow.champion_alias)
+    run = client.get_run(version.run_id)
+    assert run.data.tags["dagster_run_id"] == run_id
+    assert run.data.tags["dagster_run_url"] == (f"http://127.0.0.1:{load_dagster_settings().dagster_ui_port}"
+                                                f"/runs/{run_id}")
+    (dataset,) = [d for d in run.inputs.dataset_inputs if d.dataset.digest == run.data.params["training_digest"]]
+    assert json.loads(dataset.dataset.profile)["num_rows"] > 0
+    assert {t.key: t.value for t in dataset.tags}["mlflow.data.context"] == "training"
+    assert json.loads(run.data.params["calibration_versions"]).keys() == {mission}
+    with tracking(uri):
+        info = mlflow.models.get_model_info(f"models:/{name}/{version.version}")
+    assert info.name == name and info.saved_input_example_info is not None
+    assert info.signature.inputs.input_names() == ["const", *settings.indicator_columns("simulated")]
+    assert info.signature.outputs.input_names() == ["fault_probability"]
 
 
 def ensure_chromium() -> bool:

@@ -31,7 +31,7 @@ def test_main_job_twice_on_a_small_archive(archive_root, mission_ids, tmp_path):
     assert "elevator_offset" in line
     for indicator_set in ("empirical", "simulated", "combined"):
         assert any(row.split()[:1] == [indicator_set] for row in first.splitlines())
-    assert "0.9908" in first and "dagster dev -w workspace.yaml" in first and "mlflow ui" in first
+    assert "0.9908" in first and "dg dev -w workspace.yaml" in first and "mlflow ui" in first and "--workers 1" in first
     assert (data / "dagster_home" / "dagster.yaml").is_file()
     second, second_s = main_job(env)
     assert "every mission is materialised: reusing it" in second and "materialising" not in second
