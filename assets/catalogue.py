@@ -30,7 +30,8 @@ def table_schemas(classifier: ClassifierSettings) -> dict[str, dg.TableSchema]:
         "control_table": column_schema(CONTROL_UNITS, COLUMN_MEANINGS),
         "simulated_pitch": column_schema({c: RESIDUAL_UNITS[c] for c in SIMULATED_COLUMNS}, RESIDUAL_MEANINGS),
         "residuals": column_schema(RESIDUAL_UNITS, RESIDUAL_MEANINGS),
-        "training_set": column_schema(*training_set_columns(classifier)),
+        # every indicator is a float, whatever its residual column (`pipeline.classify.indicators.indicator_values`)
+        "training_set": column_schema(*training_set_columns(classifier), dict.fromkeys(classifier.indicators, "float64")),
     }
 
 

@@ -76,10 +76,11 @@ _UNIT_TYPES = {"bool": "bool", "text": "string", "0/1": "int64", "index": "int64
 
 def column_schema(units: Mapping[str, str], meanings: Mapping[str, str],
                   dtypes: Mapping[str, object] | None = None) -> dg.TableSchema:
-    """A table's columns with their meanings and units (as the UI shows ``dagster/column_schema``): of a
-    materialised table with its ``dtypes``, else as declared (types from the units)."""
+    """A table's columns with their meanings and units (as the UI shows ``dagster/column_schema``), of the
+    types in ``dtypes`` (a materialised table's), else as declared (types from the units)."""
+    dtypes = dtypes or {}
     return dg.TableSchema(columns=[
-        dg.TableColumn(name, str(dtypes[name]) if dtypes else _UNIT_TYPES.get(unit, "float64"),
+        dg.TableColumn(name, str(dtypes[name]) if name in dtypes else _UNIT_TYPES.get(unit, "float64"),
                        description=f"{meanings[name]} [{unit}]")
         for name, unit in units.items()])
 
