@@ -20,8 +20,6 @@ from pipeline.classify.indicators import training_set_columns
 from pipeline.classify.residuals import RESIDUAL_MEANINGS, RESIDUAL_UNITS
 from pipeline.classify.settings import ClassifierSettings
 
-COLUMN_SCHEMA = "dagster/column_schema"
-
 
 def table_schemas(classifier: ClassifierSettings) -> dict[str, dg.TableSchema]:
     """The declared column schema of every table asset (a materialisation shows the one it wrote)."""
@@ -44,7 +42,7 @@ def described(assets: Sequence[dg.AssetsDefinition], settings: DagsterSettings,
     def describe(spec: dg.AssetSpec) -> dg.AssetSpec:
         schema = schemas.get(spec.key.to_user_string())
         return spec.merge_attributes(owners=list(settings.owners), tags=dict(settings.asset_tags),
-                                     metadata={COLUMN_SCHEMA: schema} if schema else {})
+                                     metadata={"dagster/column_schema": schema} if schema else {})
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", dg.BetaWarning)  # code references are "beta" in Dagster 1.13
