@@ -12,6 +12,7 @@ this process and of its largest child process.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import resource
 import statistics
@@ -50,13 +51,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="mission runs at once")
     parser.add_argument("--seed", type=int, default=20261213)
     parser.add_argument("--keep", type=Path, help="work in this folder (kept) instead of a temporary one")
+    parser.add_argument("--engine", choices=("local", "dask"), default="local",
+                        help="steps in processes of each run (local) or on a Dask LocalCluster of --workers workers")
+    parser.add_argument("--storage", choices=("sqlite", "postgres"), default="sqlite",
+                        help="instance and MLflow in SQLite files, or in a PostgreSQL server (MLflow behind a server)")
     args = parser.parse_args(argv)
-    with tempfile.TemporaryDirectory(prefix="lrauv-bench-") as tmp:
+    with tempfile.TemporaryDirectory(prefix="lrauv-bench-") as tmp, contextlib.ExitStack() as services:
         work = args.keep or Path(tmp)
         work.mkdir(parents=True, exist_ok=True)
         home = work / "dagster_home"
         os.environ.update(DAGSTER_HOME=str(home), LRAUV_FDD_ARCHIVE=str(work / "archive"),
                           LRAUV_FDD_STORE=str(work / "store"), LRAUV_FDD_MLFLOW_URI=f"sqlite:///{work / 'mlflow.db'}")
+        from assets.local_services import cluster_services  # assets/local_services.py: the servers, stopped on exit
+        print(services.enter_context(cluster_services(work, args.engine, args.storage, args.workers)).describe())
         import dagster as dg
 
         from assets.main_job import materialise, materialise_pooled, prepare_home, register_missions

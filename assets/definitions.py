@@ -5,7 +5,9 @@ partition. The settings (``configs/dagster/settings.yaml`` and the ``LRAUV_FDD_*
 are read when the definitions are built, never at import, so a test or a cluster sets its environment
 first. Runs use the multiprocess executor, one process per core, forked from a server that has this module
 (dagster, pandas, the pipeline) imported already: a step then starts in about a second instead of four
-(numba still loads its cache, compiled once, in each step).
+(numba still loads its cache, compiled once, in each step). With ``executor.kind: dask``
+(``LRAUV_FDD_EXECUTOR=dask``) the steps go to a Dask cluster instead (`assets.dask_executor`): the scheduler
+at ``executor.dask_scheduler`` (``LRAUV_FDD_DASK_SCHEDULER``), else a LocalCluster of each run's own.
 """
 import os
 from typing import Any
@@ -21,6 +23,16 @@ from assets.schedules import build_schedule
 from assets.sensors import build_sensors
 from assets.settings import DagsterSettings, load_dagster_settings
 from pipeline.classify import load_classifier_settings
+
+
+def build_executor(settings: DagsterSettings) -> dg.ExecutorDefinition:
+    """The executor of every job, from ``executor`` of the settings."""
+    if settings.executor == "dask":
+        from assets.dask_executor import dask_executor, executor_config
+
+        return dask_executor.configured(executor_config(settings.dask_scheduler_address, os.cpu_count() or 1))
+    return dg.multiprocess_executor.configured(
+        {"start_method": {"forkserver": {"preload_modules": ["assets.definitions"]}}})
 
 
 def build_resources(settings: DagsterSettings) -> dict[str, Any]:
@@ -61,6 +73,5 @@ def defs() -> dg.Definitions:
         sensors=build_sensors(settings),
         schedules=[build_schedule(settings)],
         resources=build_resources(settings),
-        executor=dg.multiprocess_executor.configured(
-            {"start_method": {"forkserver": {"preload_modules": ["assets.definitions"]}}}),
+        executor=build_executor(settings),
     )

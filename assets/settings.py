@@ -17,6 +17,7 @@ from pipeline.yaml_file import read_yaml_mapping
 
 SETTINGS_ENV = "LRAUV_FDD_DAGSTER_SETTINGS"
 LAYOUTS = ("mbari", "flat")
+EXECUTORS = ("multiprocess", "dask")
 
 
 @dataclass(frozen=True)
@@ -42,6 +43,10 @@ class DagsterSettings:
     code_version: str
     reference_table: Mapping[str, Mapping[str, float]]
     heldout_gain_tolerance_deg: float
+    executor: str
+    """How a run's steps are executed: ``multiprocess`` (processes on the run's machine) or ``dask``."""
+    dask_scheduler_address: str
+    """With ``dask``: the scheduler the steps go to (``tcp://host:8786``); empty, a LocalCluster per run."""
     source: Path
     environment: Mapping[str, str]
     """Setting name → the environment variable that set it, for the settings the environment overrides
@@ -98,6 +103,10 @@ def load_dagster_settings(path: str | Path | None = None) -> DagsterSettings:
     automation = _section(data, "automation", ("sensor_interval_s", "nightly_cron", "timezone",
                                                "pooled_interval_s", "default_status"), path)
     checks = _section(data, "checks", ("heldout_gain_tolerance_deg",), path)
+    executor = _section(data, "executor", ("kind", "dask_scheduler"), path)
+    executor_kind = str(_override(executor, "kind", "kind_env"))
+    if executor_kind not in EXECUTORS:
+        raise ConfigError(path, f"executor.kind: {executor_kind!r} is not one of {EXECUTORS}")
     if automation["default_status"] not in ("stopped", "running"):
         raise ConfigError(path, "automation.default_status: expected stopped or running")
     reference = data.get("reference_table_3_4")
@@ -142,6 +151,8 @@ def load_dagster_settings(path: str | Path | None = None) -> DagsterSettings:
         code_version=str(data.get("code_version", "")),
         reference_table=MappingProxyType({k: MappingProxyType(dict(v)) for k, v in reference.items()}),
         heldout_gain_tolerance_deg=tolerance,
+        executor=executor_kind,
+        dask_scheduler_address=str(_override(executor, "dask_scheduler", "dask_scheduler_env") or ""),
         source=path,
         environment=MappingProxyType(environment),
     )

@@ -32,6 +32,11 @@ automation:
   pooled_interval_s: 120             # how often the pooled-refit sensor looks for new residuals
   default_status: stopped            # sensors and schedule after a fresh start: stopped or running (the UI's
                                      # toggles are kept in DAGSTER_HOME across restarts)
+executor:                            # how a run's steps are executed
+  kind: multiprocess                 # multiprocess (a process per step on the run's machine, forkserver) or
+  kind_env: LRAUV_FDD_EXECUTOR       # dask (steps on a Dask cluster: assets/dask_executor.py)
+  dask_scheduler: ""                 # dask: the scheduler's address, tcp://host:8786; empty: a LocalCluster
+  dask_scheduler_env: LRAUV_FDD_DASK_SCHEDULER  # of its own for each run (as many workers as cores)
 code_version: "1"                    # recorded in every calibration file; bump when pipeline/ changes results
 reference_table_3_4:                 # Raanan et al. 2014, Table 3.4: ROC optimal operating points
   simulated: {tpr: 0.9005, fpr: 0.0000, threshold: 0.6971, auc: 0.9908}

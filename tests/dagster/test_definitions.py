@@ -1,13 +1,16 @@
 """The code location: it loads from workspace.yaml, holds what issue 6 lists, and its settings and instance
 configurations parse (overrides by environment, one-line errors)."""
 import shutil
+import socket
 import subprocess
 import sys
 from pathlib import Path
 
 import dagster as dg
 import pytest
+import sqlalchemy.exc
 import yaml
+from dagster_postgres.utils import DagsterPostgresException
 
 from assets.definitions import defs as load_defs
 from assets.settings import load_dagster_settings
@@ -52,6 +55,18 @@ def test_settings_resolve_paths_and_take_environment_overrides(monkeypatch, tmp_
     moved = load_dagster_settings()
     assert moved.archive_root == tmp_path / "demo_archive" and moved.dagster_home == tmp_path / "dagster_home"
     assert moved.store_root == "memory://lrauv/store"
+    assert (settings.executor, settings.dask_scheduler_address) == ("multiprocess", "")
+    monkeypatch.setenv("LRAUV_FDD_EXECUTOR", "dask")
+    monkeypatch.setenv("LRAUV_FDD_DASK_SCHEDULER", "tcp://127.0.0.1:8786")
+    dask = load_dagster_settings()
+    assert (dask.executor, dask.dask_scheduler_address) == ("dask", "tcp://127.0.0.1:8786")
+    executor = load_defs().executor
+    assert executor.name == "dask"
+    resolved = executor.config_schema.resolve_config({}).value["config"]
+    assert resolved == {"cluster": {"existing": {"address": "tcp://127.0.0.1:8786"}}}
+    monkeypatch.setenv("LRAUV_FDD_EXECUTOR", "threads")
+    with pytest.raises(ConfigError, match="executor.kind"):
+        load_dagster_settings()
 
 
 def test_bad_settings_are_one_line_errors(tmp_path):
@@ -81,18 +96,24 @@ def test_local_instance_config_builds_a_persistent_instance(tmp_path):
 
 def test_cluster_instance_config_passes_the_instance_schema(tmp_path, monkeypatch):
     """The cluster's dagster.yaml is validated by Dagster's instance schema; building it then needs the
-    cluster's packages (dagster-postgres, dagster-k8s), which are not installed here."""
+    cluster's Kubernetes and S3 packages (dagster-k8s, dagster-aws), which are not installed here, and its
+    Postgres server (its storage section runs against a real one in test_cluster.py)."""
     for name in ("DAGSTER_PG_HOST", "DAGSTER_PG_USERNAME", "DAGSTER_PG_PASSWORD", "DAGSTER_PG_DB",
                  "LRAUV_FDD_LOG_BUCKET", "DAGSTER_K8S_NAMESPACE"):
         monkeypatch.setenv(name, "x")
+    with socket.socket() as s:  # a port of this machine where nothing listens: the storage cannot connect
+        s.bind(("127.0.0.1", 0))
+        monkeypatch.setenv("DAGSTER_PG_HOST", "127.0.0.1")
+        monkeypatch.setenv("DAGSTER_PG_PORT", str(s.getsockname()[1]))
     shutil.copyfile(PROJECT / "configs" / "dagster" / "cluster" / "dagster.yaml", tmp_path / "dagster.yaml")
     try:
         with dg.DagsterInstance.from_config(str(tmp_path)):
             pass
     except dg.DagsterInvalidConfigError as error:  # the schema rejected the file
         pytest.fail(f"cluster dagster.yaml does not validate: {error}")
-    except Exception as error:  # noqa: BLE001 - past validation, the first missing cluster package stops it
-        assert isinstance(error, ImportError) or "dagster_postgres" in str(error) or "dagster_k8s" in str(error), error
+    except Exception as error:  # noqa: BLE001 - past validation, a missing cluster package or the server stops it
+        assert isinstance(error, (ImportError, sqlalchemy.exc.OperationalError, DagsterPostgresException)) or (
+            "dagster_k8s" in str(error)), error
     (tmp_path / "dagster.yaml").write_text((tmp_path / "dagster.yaml").read_text() + "\nbogus_section: 1\n")
     with pytest.raises(dg.DagsterInvalidConfigError):  # and the schema does look at the file
         dg.DagsterInstance.from_config(str(tmp_path))

@@ -2,17 +2,20 @@
 #   - run, event-log and schedule storage in Postgres (dagster-postgres),
 #   - every run in its own Kubernetes Job (dagster-k8s K8sRunLauncher); inside a run the multiprocess
 #     executor uses the pod's cores (a mission is a short chain of steps: one pod per run, not per step),
+#     or, with LRAUV_FDD_EXECUTOR=dask, the run's steps go to a Dask cluster (README.md beside this file),
 #   - the queue and pools keep a backfill of thousands of missions from starving everything else.
 # The Helm chart (values.yaml beside this file) writes this file into the instance's ConfigMap; it is also
 # valid as $DAGSTER_HOME/dagster.yaml for `dagster-webserver`/`dagster-daemon` on plain machines.
-storage:
-  postgres:
+storage:                              # run, event-log and schedule storage; this section is what
+  postgres:                           # tests/dagster/test_cluster.py runs against a real PostgreSQL server
     postgres_db:
       hostname: {env: DAGSTER_PG_HOST}
+      port: {env: DAGSTER_PG_PORT}    # 5432 on a managed server
       username: {env: DAGSTER_PG_USERNAME}
       password: {env: DAGSTER_PG_PASSWORD}
       db_name: {env: DAGSTER_PG_DB}
-      port: 5432
+      scheme: postgresql+psycopg2     # SQLAlchemy 2.1 reads a bare postgresql:// as psycopg 3, which is not
+                                      # installed (dagster-postgres brings psycopg2): "No module named 'psycopg'"
 
 run_launcher:
   module: dagster_k8s

@@ -1,4 +1,5 @@
-# The environment of the code location and of every run pod (kubectl apply -f configs/dagster/cluster/env.yaml).
+# The environment of the code location, of every run pod and of the Dask workers
+# (kubectl apply -f configs/dagster/cluster/env.yaml).
 apiVersion: v1
 kind: ConfigMap
 metadata: {name: lrauv-fdd-env, namespace: lrauv-fdd}
@@ -7,6 +8,8 @@ data:
   LRAUV_FDD_STORE: s3://lrauv-fdd/assets             # the IO manager's UPath root
   LRAUV_FDD_ARCHIVE: /archive
   LRAUV_FDD_MLFLOW_URI: http://mlflow.lrauv-fdd.svc:5000
+  LRAUV_FDD_EXECUTOR: multiprocess                   # or dask: steps on a Dask cluster (README.md here)
+  LRAUV_FDD_DASK_SCHEDULER: tcp://dask-scheduler.lrauv-fdd.svc:8786
 ---
 apiVersion: v1
 kind: Secret

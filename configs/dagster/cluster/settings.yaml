@@ -29,6 +29,11 @@ automation:
   timezone: UTC
   pooled_interval_s: 600
   default_status: running            # a cluster runs its sensors and schedule from the first deployment
+executor:
+  kind: multiprocess                 # one run pod per mission, its steps in processes of that pod; or dask
+  kind_env: LRAUV_FDD_EXECUTOR       # (the run pod sends its steps to a Dask cluster: README.md here)
+  dask_scheduler: tcp://dask-scheduler.lrauv-fdd.svc:8786
+  dask_scheduler_env: LRAUV_FDD_DASK_SCHEDULER
 code_version: "1"
 reference_table_3_4:
   simulated: {tpr: 0.9005, fpr: 0.0000, threshold: 0.6971, auc: 0.9908}

@@ -17,6 +17,7 @@ dagster-user-deployments:
 
 runLauncher:
   type: K8sRunLauncher                # one Kubernetes Job (pod) per run; inside it the multiprocess executor
+                                      # (or, with LRAUV_FDD_EXECUTOR=dask in env.yaml, a Dask cluster: README.md)
   config:
     k8sRunLauncher:
       envConfigMaps: [{name: lrauv-fdd-env}]
@@ -35,6 +36,9 @@ postgresql:
   postgresqlUsername: dagster
   postgresqlDatabase: dagster
   postgresqlPassword: ""              # from the secret below
+  postgresqlScheme: postgresql+psycopg2   # as storage.postgres.postgres_db.scheme in dagster.yaml beside this
+                                          # file (SQLAlchemy 2.1 reads a bare postgresql:// as psycopg 3)
+  service: {port: 5432}
 generatePostgresqlPasswordSecret: false
 global:
   postgresqlSecretName: dagster-postgresql-secret
