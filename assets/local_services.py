@@ -318,7 +318,8 @@ def dask_cluster(workers: int = 2, threads_per_worker: int = 1, log: Path | None
             os.dup2(handle.fileno(), 2)
     try:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=threads_per_worker, processes=True,
-                               host="127.0.0.1", dashboard_address=None)
+                               host="127.0.0.1", dashboard_address=None,  # its HTTP routes on a free port
+                               scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
     finally:
         for fd, original in zip((1, 2), saved):
             os.dup2(original, fd)

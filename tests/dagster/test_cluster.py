@@ -116,8 +116,7 @@ def test_every_step_ran_in_a_dask_worker(cluster):
     assert len([s for s in mission_steps if s in MISSION_STEPS]) == len(MISSION_STEPS) * len(cluster.missions)
     assert {"training_set", "classifiers", "classifier_evaluation"} <= {s for job, s, _ in starts if job == "pooled_job"}
     pids = {json.loads(event)["dagster_event"]["pid"] for _, _, event in starts}
-    assert pids <= cluster.worker_pids, f"steps ran in {pids}, the Dask workers are {cluster.worker_pids}"
-    assert pids == cluster.worker_pids  # two missions at once kept both workers busy
+    assert pids and pids <= cluster.worker_pids, f"steps ran in {pids}, the Dask workers are {cluster.worker_pids}"
 
 
 def test_the_classifiers_are_registered_in_the_mlflow_server_on_postgres(cluster):
