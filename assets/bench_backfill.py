@@ -5,13 +5,15 @@
 
 Everything lives in a temporary folder (archive, DAGSTER_HOME with the project's dagster.yaml, store, MLflow
 SQLite); missions alternate between the configured vehicles, with hidden effects drawn from their priors and
-two faults each. Prints the wall time of the backfill (mission runs, ``--workers`` at a time, each with the
-multiprocess executor) and of the pooled run, the per-mission run time, and the peak resident memory of
-this process and of its largest child process.
+two faults each. Prints the wall time of the backfill (mission runs, ``--workers`` at a time, each run's
+steps in its worker process) and of the pooled run, the per-mission run time, the compute inside it (the
+diagnosis and residual steps) and the rest (overhead: run start, IO, the short steps), and the peak
+resident memory. The last line is one JSON object.
 """
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import resource
 import statistics
@@ -21,6 +23,10 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+
+COMPUTE_STEPS = ("calibration_and_diagnosis", "simulated_pitch_and_residuals")
+"""The steps whose time is the work of a mission run; the rest of a run's wall time is overhead."""
 
 
 def synthesise_missions(root: Path, count: int, hours: float, seed: int) -> list[str]:
@@ -76,9 +82,12 @@ def main(argv: list[str] | None = None) -> int:
             started = time.perf_counter()
             pooled_ok = materialise_pooled()
             pooled_s = time.perf_counter() - started
-            runs = [r for r in instance.get_runs(dg.RunsFilter(job_name="mission_job"))]
+            runs = instance.get_runs(dg.RunsFilter(job_name="mission_job"))
             durations = [r.end_time - r.start_time for r in (instance.get_run_record_by_id(run.run_id) for run in runs)
                          if r.start_time and r.end_time]
+            compute_s = sum(step.end_time - step.start_time for run in runs
+                            for step in instance.get_run_step_stats(run.run_id)
+                            if step.step_key in COMPUTE_STEPS and step.start_time and step.end_time)
     own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20  # Linux: kilobytes
     child = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 2**20
     print(f"\nbackfill of {len(ids)} missions x {args.hours:g} h, {args.workers} runs at a time: {backfill_s:.0f} s wall "
@@ -86,7 +95,14 @@ def main(argv: list[str] | None = None) -> int:
     if durations:
         print(f"per-mission run: median {statistics.median(durations):.1f} s, max {max(durations):.1f} s")
     print(f"pooled run: {pooled_s:.0f} s ({'ok' if pooled_ok else 'FAILED'})")
-    print(f"peak memory: this process {own:.2f} GiB, largest child process (a step) {child:.2f} GiB")
+    print(f"peak memory: this process {own:.2f} GiB, largest child process (a run) {child:.2f} GiB")
+    overhead = 1.0 - compute_s / (backfill_s * min(args.workers, os.cpu_count() or 1))
+    print(f"compute (diagnosis and residual steps): {compute_s:.0f} s; overhead: {overhead:.1%} of "
+          f"{backfill_s:.0f} s x {min(args.workers, os.cpu_count() or 1)} cores")
+    print(json.dumps({"missions": len(ids), "materialised": len(ids) - len(failed), "failed": len(failed),
+                      "wall_s": round(backfill_s, 1), "compute_s": round(compute_s, 1),
+                      "overhead_fraction": round(overhead, 3), "pooled_s": round(pooled_s, 1),
+                      "engine": "local", "storage": "sqlite", "peak_rss_gib": round(max(own, child), 2)}))
     return 0 if pooled_ok and not failed else 1
 
 

@@ -3,9 +3,10 @@
 Per-mission assets are partitioned by `assets.partitions.missions`; pooled assets read every materialised
 partition. The settings (``configs/dagster/settings.yaml`` and the ``LRAUV_FDD_*`` environment variables)
 are read when the definitions are built, never at import, so a test or a cluster sets its environment
-first. Runs use the multiprocess executor, one process per core, forked from a server that has this module
-(dagster, pandas, the pipeline) imported already: a step then starts in about a second instead of four
-(numba still loads its cache, compiled once, in each step).
+first. Each run executes its steps in its own process, one after the other (the in-process executor): a
+mission is a chain (tables → calibration → residuals) with nothing to run beside it, so a process per step
+only added its start-up (imports and numba's cache, about four seconds) to every step; runs in parallel
+(the queue's limits, the main job's ``--workers``) use the cores.
 """
 import os
 from typing import Any
@@ -61,6 +62,5 @@ def defs() -> dg.Definitions:
         sensors=build_sensors(settings),
         schedules=[build_schedule(settings)],
         resources=build_resources(settings),
-        executor=dg.multiprocess_executor.configured(
-            {"start_method": {"forkserver": {"preload_modules": ["assets.definitions"]}}}),
+        executor=dg.in_process_executor,
     )

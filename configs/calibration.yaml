@@ -29,6 +29,9 @@ fit:
   free_initial_states: [w, q]   # per window, by variable projection (w is not measured, q is differentiated)
   initial_state_step: {w: 0.005, q: 0.002}   # [m/s], [rad/s] perturbations that find their directions
   max_nfev: 40
+  projection_refresh_tolerance: 0.01  # a fit holds the initial-state directions where it starts (finding them
+                           # costs two simulations per residual); refreshed where it ends, a cost that moves
+                           # by more than this fraction sends it round once more from there
   diverged_residual: 1.0e+6 # [noise units] a window whose simulation diverges (overflow or NaN) has its residual
                            # held at +/- this; no physical error comes near (180 deg of pitch is 3.6e3 at the
                            # 0.05 deg floor, 5 m/s of depth rate 1e3 at 0.005 m/s), so no sane window is touched

@@ -17,8 +17,9 @@ cost.
 """
 from __future__ import annotations
 
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
-from typing import Mapping, Sequence
+from typing import Iterator, Mapping, Sequence
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -162,6 +163,7 @@ class WindowProblem:
         self.initial_steps = initial_state_steps(settings)
         self._point: tuple[bytes, np.ndarray, np.ndarray] | None = None
         self._jacobian: tuple[bytes, np.ndarray, np.ndarray] | None = None
+        self._held_basis: np.ndarray | None = None
 
     @property
     def windows(self) -> int:
@@ -212,6 +214,10 @@ class WindowProblem:
         key = values.tobytes()
         if self._point is not None and self._point[0] == key:
             return self._point[1], self._point[2]
+        if self._held_basis is not None:
+            base = self.residuals_of(self.simulate(values[None, :]))[0].reshape(self.windows, -1)
+            self._point = (key, base, self._held_basis)
+            return base, self._held_basis
         m = self.initial_steps.shape[0]
         sets = np.repeat(values[None, :], 1 + m, axis=0)
         offsets = np.vstack([np.zeros((1, len(STATE_NAMES))), self.initial_steps])
@@ -222,6 +228,21 @@ class WindowProblem:
         q, _ = np.linalg.qr(basis)
         self._point = (key, base, q)
         return base, q
+
+    @contextmanager
+    def projection_held_at(self, values: np.ndarray) -> Iterator[None]:
+        """Inside, every residual is projected off the initial-state directions found at ``values``.
+
+        The directions change little with the extensions, and finding them costs two simulations more
+        than the residual itself: a fit holds them at its start and refreshes them once it has moved
+        (`fit`). The Jacobian is then that of the residual actually minimised.
+        """
+        _, basis = self._projection(np.asarray(values, dtype=float))  # kept: at ``values`` it is the held one
+        self._held_basis, self._jacobian = basis, None
+        try:
+            yield
+        finally:
+            self._held_basis, self._point, self._jacobian = None, None, None
 
     @staticmethod
     def _project(q: np.ndarray, vectors: np.ndarray) -> np.ndarray:
@@ -280,11 +301,13 @@ def _starts(problem: WindowProblem, initial: np.ndarray, count: int) -> list[np.
 
 
 def fit(problem: WindowProblem, initial: Sequence[float] | None = None, *, starts: int | None = None,
-        max_nfev: int | None = None) -> FitResult:
+        max_nfev: int | None = None, hold_projection: bool = True) -> FitResult:
     """Bounded least squares over the problem's windows from a few starts strictly inside the bounds.
 
     ``starts`` (default: the settings' ``fit.starts``) counts ``initial`` itself; one start suits a warm
-    start from a neighbouring model, whose minimum is near. ``max_nfev`` defaults to ``fit.max_nfev``."""
+    start from a neighbouring model, whose minimum is near. ``max_nfev`` defaults to ``fit.max_nfev``.
+    ``hold_projection``: hold the initial-state directions during a pass (`WindowProblem.projection_held_at`),
+    which pays where residuals, not the Jacobian, dominate the cost: few parameters."""
     if not problem.names:
         res = problem.residual(np.zeros(0))
         return FitResult((), np.zeros(0), float(0.5 * res @ res), 1, True)
@@ -292,12 +315,22 @@ def fit(problem: WindowProblem, initial: Sequence[float] | None = None, *, start
     settings = problem.settings.fit
     best: FitResult | None = None
     for start in _starts(problem, initial, settings.starts if starts is None else starts):
-        result = least_squares(problem.residual, start, jac=lambda x: problem.residual_and_jacobian(x)[1],
-                               bounds=(problem.lower, problem.upper), x_scale="jac", loss=settings.loss,
-                               f_scale=settings.f_scale,
-                               max_nfev=settings.max_nfev if max_nfev is None else max_nfev)
-        res = problem.residual(result.x)
-        candidate = FitResult(problem.names, result.x, float(0.5 * res @ res), int(result.nfev), bool(result.success))
+        # Initial-state directions held at the start, refreshed where the fit ends; held there for a second
+        # pass only when the refresh changes the cost: near the minimum they differ by second order.
+        x, nfev = start, 0
+        for _ in range(2 if hold_projection else 1):
+            with problem.projection_held_at(x) if hold_projection else nullcontext():
+                result = least_squares(problem.residual, x, jac=lambda v: problem.residual_and_jacobian(v)[1],
+                                       bounds=(problem.lower, problem.upper), x_scale="jac", loss=settings.loss,
+                                       f_scale=settings.f_scale,
+                                       max_nfev=settings.max_nfev if max_nfev is None else max_nfev)
+                held = problem.residual(result.x)
+            x, nfev = result.x, nfev + int(result.nfev)
+            res = problem.residual(x)
+            cost = float(0.5 * res @ res)
+            if abs(cost - float(0.5 * held @ held)) <= settings.projection_refresh_tolerance * cost:
+                break
+        candidate = FitResult(problem.names, x, cost, nfev, bool(result.success))
         if best is None or candidate.cost < best.cost:
             best = candidate
     assert best is not None

@@ -29,9 +29,10 @@ file with ``base:`` the default and, per value, the logs and interval it came fr
 from __future__ import annotations
 
 import os
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Iterator, Mapping, Sequence
 
 import numpy as np
 import yaml
@@ -95,6 +96,15 @@ class JointProblem:
         values = np.asarray(values, dtype=float)
         parts = [p.residual(values[c]) for p, c in zip(self.problems, self._columns)]
         return np.concatenate(parts + [self._prior(values)])
+
+    @contextmanager
+    def projection_held_at(self, values: np.ndarray) -> Iterator[None]:
+        """Every log's initial-state directions held at ``values`` (`WindowProblem.projection_held_at`)."""
+        values = np.asarray(values, dtype=float)
+        with ExitStack() as stack:
+            for p, c in zip(self.problems, self._columns):
+                stack.enter_context(p.projection_held_at(values[c]))
+            yield
 
     def residual_and_jacobian(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         values = np.asarray(values, dtype=float)
@@ -176,7 +186,8 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
                        structure: StructureSettings) -> StructureIdentification:
     """MAP fit of the structural coefficients shared by ``logs`` (see the module docstring)."""
     problem = JointProblem(vehicle, logs, settings, structure)
-    result = fit(problem, problem.neutral, starts=1, max_nfev=structure.fit.max_nfev)
+    # Many parameters, far from the start: the Jacobian dominates, and held directions would cost a second pass.
+    result = fit(problem, problem.neutral, starts=1, max_nfev=structure.fit.max_nfev, hold_projection=False)
     residual, jacobian = problem.residual_and_jacobian(result.values)
     laplace_sd, correlation, singular, vt = _laplace_sd(jacobian, problem.data_rows, problem.prior_sd)
     steps = lowo_steps(jacobian, residual, problem.rows, result.values, problem.lower, problem.upper)

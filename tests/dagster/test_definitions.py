@@ -36,7 +36,7 @@ def test_definitions_hold_the_assets_partitions_jobs_and_automation():
     assert {j.name for j in load_defs().jobs} == {"mission_job", "pooled_job"}
     assert {s.name for s in load_defs().sensors} == {"archive_sensor", "pooled_refit_sensor"}
     assert [s.name for s in load_defs().schedules] == ["nightly_schedule"]
-    assert load_defs().executor.name == "multiprocess"
+    assert load_defs().executor.name == "in_process"
     for name in ("archive", "vehicles", "mlflow"):
         assert isinstance(load_defs().resources[name], dg.ConfigurableResource)
     checks = {key.name for key in graph.asset_check_keys}
