@@ -29,6 +29,9 @@ fit:
   free_initial_states: [w, q]   # per window, by variable projection (w is not measured, q is differentiated)
   initial_state_step: {w: 0.005, q: 0.002}   # [m/s], [rad/s] perturbations that find their directions
   max_nfev: 40
+  xtol: 1.0e-5             # least_squares stops once its step is below this times |x| (SI extensions of order
+                           # one): far below every jacobian_step; scipy's 1e-8 spent ~5 rejected simulations per
+                           # fit at the minimum shrinking its trust region (6 h missions: 23 -> 15 s CPU each)
   projection_refresh_tolerance: 0.01  # a fit holds the initial-state directions where it starts (finding them
                            # costs two simulations per residual); refreshed where it ends, a cost that moves
                            # by more than this fraction sends it round once more from there

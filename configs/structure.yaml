@@ -90,6 +90,8 @@ fit:                        # the joint MAP fit (pipeline/diagnose/structure.py)
   max_windows_per_log: 40   # fitted windows per log in the structural fit, evenly spread (40 min of 60 s
                             # windows; the catalogue afterwards fits on all of them)
   max_nfev: 40              # evaluations of the joint fit (least_squares max_nfev)
+  xtol: 1.0e-8              # its step tolerance relative to |x|: coefficients of order 1e3 (Z_ww) sit beside
+                            # x_G of order 1e-3 m, so the catalogue's coarser fit.xtol would stop x_G early
 
 identifiability:
   determined_ratio: 2.0     # a scaled direction is determined by the data when its singular value exceeds

@@ -301,11 +301,12 @@ def _starts(problem: WindowProblem, initial: np.ndarray, count: int) -> list[np.
 
 
 def fit(problem: WindowProblem, initial: Sequence[float] | None = None, *, starts: int | None = None,
-        max_nfev: int | None = None, hold_projection: bool = True) -> FitResult:
+        max_nfev: int | None = None, xtol: float | None = None, hold_projection: bool = True) -> FitResult:
     """Bounded least squares over the problem's windows from a few starts strictly inside the bounds.
 
     ``starts`` (default: the settings' ``fit.starts``) counts ``initial`` itself; one start suits a warm
-    start from a neighbouring model, whose minimum is near. ``max_nfev`` defaults to ``fit.max_nfev``.
+    start from a neighbouring model, whose minimum is near. ``max_nfev`` and ``xtol`` (least_squares' step
+    tolerance) default to ``fit.max_nfev`` and ``fit.xtol``.
     ``hold_projection``: hold the initial-state directions during a pass (`WindowProblem.projection_held_at`),
     which pays where residuals, not the Jacobian, dominate the cost: few parameters."""
     if not problem.names:
@@ -322,7 +323,7 @@ def fit(problem: WindowProblem, initial: Sequence[float] | None = None, *, start
             with problem.projection_held_at(x) if hold_projection else nullcontext():
                 result = least_squares(problem.residual, x, jac=lambda v: problem.residual_and_jacobian(v)[1],
                                        bounds=(problem.lower, problem.upper), x_scale="jac", loss=settings.loss,
-                                       f_scale=settings.f_scale,
+                                       f_scale=settings.f_scale, xtol=settings.xtol if xtol is None else xtol,
                                        max_nfev=settings.max_nfev if max_nfev is None else max_nfev)
                 held = problem.residual(result.x)
             x, nfev = result.x, nfev + int(result.nfev)

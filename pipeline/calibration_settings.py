@@ -59,6 +59,7 @@ class FitSettings:
     free_initial_states: tuple[str, ...]
     initial_state_step: Mapping[str, float]
     max_nfev: int
+    xtol: float
     projection_refresh_tolerance: float
     diverged_residual: float
     jacobian_step: Mapping[str, float]

@@ -38,11 +38,13 @@ class StructureFitSettings:
     """The joint MAP fit (``fit:``).
 
     ``max_windows_per_log``: at most this many of a log's fitted windows, evenly spread, enter the
-    structural fit (the catalogue afterwards uses them all); ``max_nfev``: evaluations of the joint fit.
+    structural fit (the catalogue afterwards uses them all); ``max_nfev``: evaluations of the joint fit;
+    ``xtol``: its step tolerance relative to the size of the parameter vector.
     """
 
     max_windows_per_log: int
     max_nfev: int
+    xtol: float
 
 
 @dataclass(frozen=True)

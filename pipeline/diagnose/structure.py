@@ -187,7 +187,8 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     """MAP fit of the structural coefficients shared by ``logs`` (see the module docstring)."""
     problem = JointProblem(vehicle, logs, settings, structure)
     # Many parameters, far from the start: the Jacobian dominates, and held directions would cost a second pass.
-    result = fit(problem, problem.neutral, starts=1, max_nfev=structure.fit.max_nfev, hold_projection=False)
+    result = fit(problem, problem.neutral, starts=1, max_nfev=structure.fit.max_nfev,
+                 xtol=structure.fit.xtol, hold_projection=False)
     residual, jacobian = problem.residual_and_jacobian(result.values)
     laplace_sd, correlation, singular, vt = _laplace_sd(jacobian, problem.data_rows, problem.prior_sd)
     steps = lowo_steps(jacobian, residual, problem.rows, result.values, problem.lower, problem.upper)
