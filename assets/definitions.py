@@ -3,11 +3,13 @@
 Per-mission assets are partitioned by `assets.partitions.missions`; pooled assets read every materialised
 partition. The settings (``configs/dagster/settings.yaml`` and the ``LRAUV_FDD_*`` environment variables)
 are read when the definitions are built, never at import, so a test or a cluster sets its environment
-first. Runs use the multiprocess executor, one process per core, forked from a server that has this module
-(dagster, pandas, the pipeline) imported already: a step then starts in about a second instead of four
-(numba still loads its cache, compiled once, in each step). With ``executor.kind: dask``
-(``LRAUV_FDD_EXECUTOR=dask``) the steps go to a Dask cluster instead (`assets.dask_executor`): the scheduler
-at ``executor.dask_scheduler`` (``LRAUV_FDD_DASK_SCHEDULER``), else a LocalCluster of each run's own.
+first. By default (``executor.kind: in_process``) each run executes its steps in its own process, one after
+the other: a mission is a chain (tables → calibration → residuals) with nothing to run beside it, so a process
+per step (``multiprocess``) only added its start-up (imports and numba's cache, about four seconds) to every
+step; runs in parallel (the queue's limits, the main job's ``--workers``) use the cores. With
+``executor.kind: dask`` (``LRAUV_FDD_EXECUTOR=dask``) the steps go to a Dask cluster instead
+(`assets.dask_executor`), whose long-lived workers keep imports and numba warm too: the scheduler at
+``executor.dask_scheduler`` (``LRAUV_FDD_DASK_SCHEDULER``), else a LocalCluster of each run's own.
 """
 import os
 from typing import Any
@@ -32,6 +34,8 @@ def build_executor(settings: DagsterSettings) -> dg.ExecutorDefinition:
         from assets.dask_executor import dask_executor, executor_config
 
         return dask_executor.configured(executor_config(settings.dask_scheduler_address, os.cpu_count() or 1))
+    if settings.executor == "in_process":
+        return dg.in_process_executor
     return dg.multiprocess_executor.configured(
         {"start_method": {"forkserver": {"preload_modules": ["assets.definitions"]}}})
 

@@ -345,7 +345,7 @@ class Services:
         else:
             storage = "instance and MLflow in SQLite"
         engine = (f"steps on a Dask LocalCluster of {self.dask_workers} workers ({self.dask_scheduler})"
-                  if self.dask_scheduler else "steps in processes of each run (multiprocess executor)")
+                  if self.dask_scheduler else "steps in each run's process (in-process executor)")
         return f"{storage}; {engine}"
 
 

@@ -5,7 +5,7 @@
 Sets up the persistent instance (``DAGSTER_HOME``, default ``data/dagster_home``), synthesises the bundled
 demo archive when the archive folder holds no logs, registers every log as a ``missions`` partition,
 materialises each mission that has no residuals yet (one run per mission, two at a time, each with the
-multiprocess executor), then the pooled classifiers when any mission changed, and prints per mission the
+steps in its process), then the pooled classifiers when any mission changed, and prints per mission the
 named causes and pitch RMSE before/after, per classifier its leave-one-mission-out AUC beside the
 reference's Table 3.4, and the commands that open the Dagster and MLflow UIs. A second run finds everything
 materialised and only prints the summary.
@@ -37,7 +37,7 @@ SUMMARY_WIDTH = 44
 
 
 def mission_job_definition() -> dg.JobDefinition:
-    """The per-mission job, reconstructable by the multiprocess executor's subprocesses."""
+    """The per-mission job, reconstructable in a run's process (and by a multiprocess or Dask executor's)."""
     from assets.definitions import defs
 
     return defs().resolve_job_def("mission_job")

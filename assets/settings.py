@@ -17,7 +17,7 @@ from pipeline.yaml_file import read_yaml_mapping
 
 SETTINGS_ENV = "LRAUV_FDD_DAGSTER_SETTINGS"
 LAYOUTS = ("mbari", "flat")
-EXECUTORS = ("multiprocess", "dask")
+EXECUTORS = ("in_process", "multiprocess", "dask")
 
 
 @dataclass(frozen=True)
@@ -49,7 +49,7 @@ class DagsterSettings:
     reference_table: Mapping[str, Mapping[str, float]]
     heldout_gain_tolerance_deg: float
     executor: str
-    """How a run's steps are executed: ``multiprocess`` (processes on the run's machine) or ``dask``."""
+    """How a run's steps are executed: ``in_process`` (one after the other in the run's process), ``multiprocess`` (a process per step) or ``dask``."""
     dask_scheduler_address: str
     """With ``dask``: the scheduler the steps go to (``tcp://host:8786``); empty, a LocalCluster per run."""
     source: Path

@@ -40,8 +40,9 @@ catalogue:                           # what the UIs show about the assets and ru
   float_digits: 4                    # significant digits of the floats in the Dagster UI's metadata
   dagster_ui_port: 3000              # for the printed `dg dev` command and the Dagster run links on MLflow runs
 executor:                            # how a run's steps are executed
-  kind: multiprocess                 # multiprocess (a process per step on the run's machine, forkserver) or
-  kind_env: LRAUV_FDD_EXECUTOR       # dask (steps on a Dask cluster: assets/dask_executor.py)
+  kind: in_process                   # in_process (a run's steps one after the other in its process), multiprocess
+  kind_env: LRAUV_FDD_EXECUTOR       # (a process per step, forkserver) or dask (steps on a Dask cluster:
+                                     # assets/dask_executor.py)
   dask_scheduler: ""                 # dask: the scheduler's address, tcp://host:8786; empty: a LocalCluster
   dask_scheduler_env: LRAUV_FDD_DASK_SCHEDULER  # of its own for each run (as many workers as cores)
 code_version: "1"                    # recorded in every calibration file; bump when pipeline/ changes results

@@ -39,7 +39,7 @@ def test_definitions_hold_the_assets_partitions_jobs_and_automation():
     assert {j.name for j in load_defs().jobs} == {"mission_job", "pooled_job"}
     assert {s.name for s in load_defs().sensors} == {"archive_sensor", "pooled_refit_sensor"}
     assert [s.name for s in load_defs().schedules] == ["nightly_schedule"]
-    assert load_defs().executor.name == "multiprocess"
+    assert load_defs().executor.name == "in_process"
     for name in ("archive", "vehicles", "mlflow"):
         assert isinstance(load_defs().resources[name], dg.ConfigurableResource)
     checks = {(key.asset_key.to_user_string(), key.name) for key in graph.asset_check_keys}
@@ -95,7 +95,7 @@ def test_settings_resolve_paths_and_take_environment_overrides(monkeypatch, tmp_
     moved = load_dagster_settings()
     assert moved.archive_root == tmp_path / "demo_archive" and moved.dagster_home == tmp_path / "dagster_home"
     assert moved.store_root == "memory://lrauv/store"
-    assert (settings.executor, settings.dask_scheduler_address) == ("multiprocess", "")
+    assert (settings.executor, settings.dask_scheduler_address) == ("in_process", "")
     monkeypatch.setenv("LRAUV_FDD_EXECUTOR", "dask")
     monkeypatch.setenv("LRAUV_FDD_DASK_SCHEDULER", "tcp://127.0.0.1:8786")
     dask = load_dagster_settings()

@@ -1,7 +1,7 @@
 # The Dagster instance on a Kubernetes cluster: the same code location (assets.definitions), but
 #   - run, event-log and schedule storage in Postgres (dagster-postgres),
-#   - every run in its own Kubernetes Job (dagster-k8s K8sRunLauncher); inside a run the multiprocess
-#     executor uses the pod's cores (a mission is a short chain of steps: one pod per run, not per step),
+#   - every run in its own Kubernetes Job (dagster-k8s K8sRunLauncher); inside a run the in-process
+#     executor runs the steps one after the other (a mission is a short chain of steps: one pod per run, not per step),
 #     or, with LRAUV_FDD_EXECUTOR=dask, the run's steps go to a Dask cluster (README.md beside this file),
 #   - the queue and pools keep a backfill of thousands of missions from starving everything else.
 # The Helm chart (values.yaml beside this file) writes this file into the instance's ConfigMap; it is also

@@ -8,7 +8,7 @@ data:
   LRAUV_FDD_STORE: s3://lrauv-fdd/assets             # the IO manager's UPath root
   LRAUV_FDD_ARCHIVE: /archive
   LRAUV_FDD_MLFLOW_URI: http://mlflow.lrauv-fdd.svc:5000
-  LRAUV_FDD_EXECUTOR: multiprocess                   # or dask: steps on a Dask cluster (README.md here)
+  LRAUV_FDD_EXECUTOR: in_process                     # or dask: steps on a Dask cluster (README.md here)
   LRAUV_FDD_DASK_SCHEDULER: tcp://dask-scheduler.lrauv-fdd.svc:8786
 ---
 apiVersion: v1

@@ -36,7 +36,7 @@ catalogue:
   float_digits: 4
   dagster_ui_port: 3000
 executor:
-  kind: multiprocess                 # one run pod per mission, its steps in processes of that pod; or dask
+  kind: in_process                   # one run pod per mission, its steps one after the other in it; or dask
   kind_env: LRAUV_FDD_EXECUTOR       # (the run pod sends its steps to a Dask cluster: README.md here)
   dask_scheduler: tcp://dask-scheduler.lrauv-fdd.svc:8786
   dask_scheduler_env: LRAUV_FDD_DASK_SCHEDULER

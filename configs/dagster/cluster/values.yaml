@@ -16,7 +16,7 @@ dagster-user-deployments:
       volumeMounts: [{name: archive, mountPath: /archive, readOnly: true}]
 
 runLauncher:
-  type: K8sRunLauncher                # one Kubernetes Job (pod) per run; inside it the multiprocess executor
+  type: K8sRunLauncher                # one Kubernetes Job (pod) per run; inside it the in-process executor
                                       # (or, with LRAUV_FDD_EXECUTOR=dask in env.yaml, a Dask cluster: README.md)
   config:
     k8sRunLauncher:
