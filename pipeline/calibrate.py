@@ -26,7 +26,8 @@ from scipy.optimize import least_squares
 
 from pipeline.calibration_settings import CalibrationSettings
 from pipeline.errors import CalibrationError
-from pipeline.mission_data import THETA, MissionData, kinematic_depth_rate, runs_of
+from pipeline.jit import kernel
+from pipeline.mission_data import THETA, MissionData, depth_rate_of, runs_of
 from pipeline.simulate import DEFAULT_FORCED_STATES, run_segments
 from pipeline.vehicle.config import VehicleConfig
 from pipeline.vehicle.extensions import NEUTRAL, ModelExtensions
@@ -92,6 +93,29 @@ def tile_windows(data: MissionData, settings: CalibrationSettings, length_s: flo
     if fit_starts.size > cap:
         fit_starts = fit_starts[np.linspace(0, fit_starts.size - 1, cap).round().astype(int)]
     return WindowSelection(length, fit_starts, heldout_starts, rejected)
+
+
+@kernel
+def _capped(value: float, cap: float) -> float:
+    """``value`` within ±``cap``; NaN (a diverged simulation) at +``cap``."""
+    if value != value:
+        return cap
+    return min(max(value, -cap), cap)
+
+
+@kernel
+def _window_residuals_into(states, burn, obs_pitch, obs_depth_rate, noise_pitch, noise_depth_rate, cap, out):
+    """Residuals [noise units] of states (P, windows, length, 12) from sample ``burn`` of each window on:
+    row p of ``out`` holds, window by window, its pitch residuals and then its depth-rate residuals."""
+    scored = states.shape[2] - burn
+    for p in range(states.shape[0]):
+        for w in range(states.shape[1]):
+            row = w * 2 * scored
+            for s in range(scored):
+                state = states[p, w, burn + s]
+                out[p, row + s] = _capped((state[THETA] - obs_pitch[w, s]) / noise_pitch, cap)
+                out[p, row + scored + s] = _capped((depth_rate_of(state) - obs_depth_rate[w, s]) / noise_depth_rate,
+                                                   cap)
 
 
 def initial_state_steps(settings: CalibrationSettings) -> np.ndarray:
@@ -197,13 +221,11 @@ class WindowProblem:
         """Residual vectors, shape (P, rows), of simulated window states (P, windows, length, 12)."""
         # A window whose simulation diverges (a state overflowing, or NaN) is held at ±``fit.diverged_residual``:
         # finite values of any size would overflow the Jacobian and its column norms inside the optimiser.
-        cap = self.settings.fit.diverged_residual
-        scored = states[:, :, self.scored, :]
-        with np.errstate(over="ignore", invalid="ignore"):
-            pitch = (scored[..., THETA] - self.obs_pitch) / self.data.noise_pitch
-            depth_rate = (kinematic_depth_rate(scored) - self.obs_depth_rate) / self.data.noise_depth_rate
-            both = np.concatenate([pitch, depth_rate], axis=2).reshape(states.shape[0], -1)
-            return np.clip(np.nan_to_num(both, nan=cap, posinf=cap, neginf=-cap), -cap, cap)
+        out = np.empty((states.shape[0], states.shape[1] * 2 * self.scored.size))
+        _window_residuals_into(states, int(self.scored[0]), self.obs_pitch, self.obs_depth_rate,
+                               self.data.noise_pitch, self.data.noise_depth_rate,
+                               self.settings.fit.diverged_residual, out)
+        return out
 
     def _projection(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Unprojected residual at ``values``, shape (windows, rows per window), and each window's

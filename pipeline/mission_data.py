@@ -15,6 +15,7 @@ from scipy.ndimage import uniform_filter1d
 from pipeline.archive.grid import MissionTables
 from pipeline.calibration_settings import CalibrationSettings
 from pipeline.errors import CalibrationError
+from pipeline.jit import kernel
 from pipeline.simulate import ControlSeries
 from pipeline.vehicle.config import VehicleConfig
 from pipeline.vehicle.model import STATE_INDEX, STATE_NAMES, axial_drag_thrust
@@ -29,11 +30,26 @@ def runs_of(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist()))
 
 
+@kernel
+def depth_rate_of(state: np.ndarray) -> float:
+    """ż [m/s, positive down] of one 12-state vector: −u sin θ + v cos θ sin φ + w cos θ cos φ."""
+    cos_theta = math.cos(state[THETA])
+    return (-state[U] * math.sin(state[THETA]) + state[V] * cos_theta * math.sin(state[PHI])
+            + state[W] * cos_theta * math.cos(state[PHI]))
+
+
+@kernel
+def _depth_rate_rows(states: np.ndarray) -> np.ndarray:
+    out = np.empty(states.shape[0])
+    for i in range(states.shape[0]):
+        out[i] = depth_rate_of(states[i])
+    return out
+
+
 def kinematic_depth_rate(states: np.ndarray) -> np.ndarray:
-    """ż [m/s, positive down] of states (…, 12): −u sin θ + v cos θ sin φ + w cos θ cos φ."""
-    u, v, w = states[..., U], states[..., V], states[..., W]
-    phi, theta = states[..., PHI], states[..., THETA]
-    return -u * np.sin(theta) + v * np.cos(theta) * np.sin(phi) + w * np.cos(theta) * np.cos(phi)
+    """ż [m/s, positive down] of states (…, 12) (`depth_rate_of` of each)."""
+    states = np.asarray(states, dtype=np.float64)
+    return _depth_rate_rows(np.ascontiguousarray(states.reshape(-1, states.shape[-1]))).reshape(states.shape[:-1])
 
 
 def smooth_ignoring_gaps(values: np.ndarray, samples: int) -> np.ndarray:
