@@ -11,7 +11,9 @@ windows:
   min_speed_m_s: 0.3       # slower and the fin model (and the vehicle) do not fly
   max_abs_pitch_deg: 60.0
   heldout_every: 4         # every 4th usable window is held out of fitting and selection, for the gain
-  max_fit_s: 14400.0       # the fitted windows (evenly spread) cover at most this much flight [s], for speed
+  max_fit_s: 7200.0        # the fitted windows (evenly spread) cover at most this much flight [s], for speed: on
+                           # four 6 h benchmark missions 7200 instead of 14400 named the same causes, estimates
+                           # within 4 %, held-out RMSE within 0.004 deg, in 25-35 % less CPU
 
 inputs:
   speed_smoothing_s: 10.0  # centred moving average of the logged speed before it is forced (it is noisy)

@@ -141,3 +141,7 @@ adequacy:                   # the verdict on a calibrated model (pipeline/diagno
   # 2.5x the adequacy threshold above, 4x the hidden-backlash case (11.3x); the Gazebo CSVs are at ~590x,
   # a 6 h second-plant mission ~170x even after forward selection.
   decisive_rmse_to_noise: 50.0
+  # The screen's fit starts from neutral only: it decides nothing finer than 50x, and a local minimum could only
+  # raise its RMSE. With 3 starts it was a fifth of a 6 h mission's diagnosis; on the shipped Gazebo CSVs and
+  # 6 h second-plant missions one start gives the same decision (far above 50x).
+  screen_starts: 1

@@ -64,6 +64,7 @@ class AdequacySettings:
     max_rmse_to_noise: float
     max_cv_to_in_sample: float
     decisive_rmse_to_noise: float
+    screen_starts: int
 
 
 @dataclass(frozen=True)
@@ -151,6 +152,7 @@ def load_structure_settings(path: str | Path | None = None) -> StructureSettings
     _positive(path, "fit.max_nfev", fit.max_nfev)
     adequacy = typed_section(data, "adequacy", AdequacySettings, path)
     _positive(path, "adequacy.ljung_box_lags", adequacy.ljung_box_lags)
+    _positive(path, "adequacy.screen_starts", adequacy.screen_starts)
     return StructureSettings(
         coefficients=tuple(priors),
         effect_prior_sd=MappingProxyType(effect_sd),

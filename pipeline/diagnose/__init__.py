@@ -157,7 +157,7 @@ def _screen(vehicle: VehicleConfig, prepared: "PreparedLog", settings: Calibrati
         return None
     data, sub = prepared.data, structure_windows(prepared, structure)
     problem = WindowProblem(vehicle, data, sub.starts, sub.length, EXTENSION_NAMES, settings)
-    result = fit(problem)
+    result = fit(problem, starts=structure.adequacy.screen_starts)
     heldout_problem = WindowProblem(vehicle, data, windows.heldout_starts, windows.length, EXTENSION_NAMES, settings)
     heldout = window_residuals(heldout_problem, result.values)
     # A bound that is the extension's neutral value (no backlash, no lag) is where an unused extension rests.
