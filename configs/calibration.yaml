@@ -10,8 +10,22 @@ windows:
   min_depth_m: 2.0         # shallower is "at the surface"
   min_speed_m_s: 0.3       # slower and the fin model (and the vehicle) do not fly
   max_abs_pitch_deg: 60.0
-  heldout_every: 4         # every 4th usable window is held out of fitting and selection, for the gain
+  heldout_every: 4         # every 4th usable window is held out of fitting and selection, for the gain (held-out
+                           # windows are judged by the trimming, never fitted by it)
   max_fit_s: 14400.0       # the fitted windows (evenly spread) cover at most this much flight [s], for speed
+
+trimming:                  # windows judged by their own residual, never by the fault catalogue (which only scores)
+  coverage: 0.5            # every extension is fitted at once on this fraction of the fitted windows, those it fits
+                           # best (least trimmed squares: up to half the windows may be faulty and the fit holds)
+  max_fit_windows: 40      # of those, at most this many (evenly spread) enter that fit, for speed
+  max_rounds: 3            # refits on the best-fitting fraction until it no longer changes (it settled in 3 on the
+                           # 18 missions below)
+  limit_mads: 10.0         # a window whose residual RMS (noise units) lies more than this many scaled MADs above
+                           # the fitted windows' median is not normal flight. On 2 h synthesised missions with each
+                           # hidden effect at the top of its range and no fault, normal windows reached 7.6 MADs;
+                           # windows inside an elevator-lift loss (lift 0.2-0.42), a collision or a seafloor
+                           # 16.8 MADs and beyond. A jammed elevator or a stuck battery is logged as it acts and
+                           # leaves no residual here: calibration on it is calibration on consistent data
 
 inputs:
   speed_smoothing_s: 10.0  # centred moving average of the logged speed before it is forced (it is noisy)

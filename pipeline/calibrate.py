@@ -1,7 +1,9 @@
 """Per-mission calibration: output-error fits of named model extensions over many windows at once.
 
 The reference tuned an elevator offset by grid search over a few hand-picked 240 s windows (§2.3,
-Appendix C). Here the windows of normal flight are chosen automatically, every window is simulated from
+Appendix C). Here the windows of normal flight are chosen automatically, without the fault catalogue: a
+window is left out by its own residual (`trim_windows`), so a log to score, which has no catalogue, is
+calibrated as a labelled one is. Every window is simulated from
 the measured state at its start (multiple shooting, u, p and φ forced from the log as in §3.2), and the
 extensions are fitted by bounded nonlinear least squares on pitch and depth rate together, each weighted by
 its measurement noise. The Jacobian comes from one batched simulation of all perturbed parameter sets.
@@ -17,8 +19,9 @@ cost.
 """
 from __future__ import annotations
 
+import math
 from contextlib import contextmanager, nullcontext
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Iterator, Mapping, Sequence
 
 import numpy as np
@@ -29,7 +32,7 @@ from pipeline.errors import CalibrationError
 from pipeline.mission_data import THETA, MissionData, kinematic_depth_rate, runs_of
 from pipeline.simulate import DEFAULT_FORCED_STATES, run_segments
 from pipeline.vehicle.config import VehicleConfig
-from pipeline.vehicle.extensions import NEUTRAL, ModelExtensions
+from pipeline.vehicle.extensions import EXTENSION_NAMES, NEUTRAL, ModelExtensions
 from pipeline.vehicle.model import STATE_INDEX, STATE_NAMES
 
 
@@ -66,8 +69,7 @@ def select_windows(data: MissionData, settings: CalibrationSettings) -> WindowSe
 def tile_windows(data: MissionData, settings: CalibrationSettings, length_s: float) -> WindowSelection:
     """Tile every run of usable samples with consecutive windows of ``length_s`` [s].
 
-    A window never spans a gap, a catalogued fault, the surface or slow or steep flight, since runs end
-    there; a run shorter than one window is rejected, under the reason that ended it. Every
+    A window never spans a gap, the surface or slow or steep flight, since runs end there; a run shorter than one window is rejected, under the reason that ended it. Every
     ``heldout_every``-th window is held out (interleaved, so that held-out windows span the same speeds
     and manoeuvres as the fitted ones; with fewer windows than that, the last one is held out); at most
     ``max_fit_s`` of flight in evenly spread windows is fitted.
@@ -88,10 +90,15 @@ def tile_windows(data: MissionData, settings: CalibrationSettings, length_s: flo
     if not held.any() and usable_starts.size >= 2:
         held[-1] = True
     fit_starts, heldout_starts = usable_starts[~held], usable_starts[held]
-    cap = max(1, int(win.max_fit_s // length_s))
-    if fit_starts.size > cap:
-        fit_starts = fit_starts[np.linspace(0, fit_starts.size - 1, cap).round().astype(int)]
+    fit_starts = fit_starts[evenly_spread(fit_starts.size, max(1, int(win.max_fit_s // length_s)))]
     return WindowSelection(length, fit_starts, heldout_starts, rejected)
+
+
+def evenly_spread(count: int, cap: int) -> np.ndarray:
+    """Indices of at most ``cap`` of ``count`` items, evenly spread from the first to the last."""
+    if count <= cap:
+        return np.arange(count)
+    return np.linspace(0, count - 1, cap).round().astype(int)
 
 
 def initial_state_steps(settings: CalibrationSettings) -> np.ndarray:
@@ -336,3 +343,49 @@ def fit(problem: WindowProblem, initial: Sequence[float] | None = None, *, start
             best = candidate
     assert best is not None
     return best
+
+
+def window_rms(problem: WindowProblem, values: np.ndarray) -> np.ndarray:
+    """RMS of every window's residual at ``values`` (`WindowProblem.residual`: noise units, best initial w, q)."""
+    return np.sqrt(np.mean(problem.residual(values).reshape(problem.windows, -1) ** 2, axis=1))
+
+
+def robust_limit(values: np.ndarray, mads: float) -> float:
+    """The median of ``values`` plus ``mads`` scaled median absolute deviations (1.4826 MAD: a normal s.d.)."""
+    median = float(np.median(values))
+    return median + mads * 1.4826 * float(np.median(np.abs(values - median)))
+
+
+def trim_windows(vehicle: VehicleConfig, data: MissionData, windows: WindowSelection,
+                 settings: CalibrationSettings) -> WindowSelection:
+    """``windows`` without those whose own residual says they are not normal flight; no label is read.
+
+    Least trimmed squares over windows: every extension is fitted at once (one start from neutral) on the
+    ``trimming.coverage`` fraction of fitted windows that the neutral model fits best (at most
+    ``max_fit_windows`` of them, evenly spread), then on the fraction that this fit fits best, until that
+    fraction stays the same (at most ``max_rounds`` fits). With coverage ½ up to half the windows may be faulty
+    before the fit that judges them follows the faults. A window, fitted or held out, whose residual RMS under
+    the last fit lies more than ``limit_mads`` scaled MADs above the fitted windows' median is dropped: a fault
+    the catalogue extensions cannot absorb leaves its windows far out, a hidden effect does not. Held-out
+    windows are judged by that fit, never fitted.
+    """
+    trim = settings.trimming
+    fitted = windows.fit_starts.size
+    judged = WindowProblem(vehicle, data, np.concatenate([windows.fit_starts, windows.heldout_starts]),
+                           windows.length, EXTENSION_NAMES, settings)
+    count = max(1, math.ceil(trim.coverage * fitted))
+    rms = window_rms(judged, judged.neutral)
+    best = None
+    for _ in range(trim.max_rounds):
+        chosen = np.sort(np.argsort(rms[:fitted], kind="stable")[:count])
+        if best is not None and np.array_equal(chosen, best):
+            break
+        best = chosen
+        subset = windows.fit_starts[best[evenly_spread(best.size, trim.max_fit_windows)]]
+        problem = WindowProblem(vehicle, data, subset, windows.length, EXTENSION_NAMES, settings)
+        rms = window_rms(judged, fit(problem, starts=1).values)
+    normal = rms <= robust_limit(rms[:fitted], trim.limit_mads)
+    dropped = int((~normal).sum())
+    rejected = {**windows.rejected, **({"residual beyond the robust limit": dropped} if dropped else {})}
+    return replace(windows, fit_starts=windows.fit_starts[normal[:fitted]],
+                   heldout_starts=windows.heldout_starts[normal[fitted:]], rejected=rejected)

@@ -34,6 +34,16 @@ class WindowSettings:
 
 
 @dataclass(frozen=True)
+class TrimmingSettings:
+    """Which windows are left out by their own residual, without the fault catalogue (``trimming:``)."""
+
+    coverage: float
+    max_fit_windows: int
+    max_rounds: int
+    limit_mads: float
+
+
+@dataclass(frozen=True)
 class InputSettings:
     """Smoothing of the forced speed and of the initial states (``inputs:``)."""
 
@@ -85,6 +95,7 @@ class CalibrationSettings:
     """The contents of ``configs/calibration.yaml``; ``bounds`` and ``fit.jacobian_step`` in SI."""
 
     windows: WindowSettings
+    trimming: TrimmingSettings
     inputs: InputSettings
     noise_floor: NoiseFloor
     fit: FitSettings
@@ -113,7 +124,8 @@ def load_calibration_settings(path: str | Path | None = None) -> CalibrationSett
     """
     path = Path(path) if path is not None else default_settings_path()
     data = read_yaml_mapping(path)
-    unknown = sorted(set(data) - {"windows", "inputs", "noise_floor", "fit", "bounds", "selection", "separating_data"})
+    unknown = sorted(set(data) - {"windows", "trimming", "inputs", "noise_floor", "fit", "bounds", "selection",
+                                  "separating_data"})
     if unknown:
         raise ConfigError(path, f"{unknown[0]}: unknown section")
     raw_bounds = data.get("bounds")
@@ -137,11 +149,15 @@ def load_calibration_settings(path: str | Path | None = None) -> CalibrationSett
     for name in fit.free_initial_states:
         if name not in fit.initial_state_step:
             raise ConfigError(path, f"fit.initial_state_step.{name}: missing")
+    trimming = typed_section(data, "trimming", TrimmingSettings, path)
+    if not 0.0 < trimming.coverage <= 1.0:
+        raise ConfigError(path, f"trimming.coverage: {trimming.coverage} is not in (0, 1]")
     separating = data.get("separating_data") or {}
     if not isinstance(separating, dict):
         raise ConfigError(path, "separating_data: expected a mapping")
     return CalibrationSettings(
         windows=typed_section(data, "windows", WindowSettings, path),
+        trimming=trimming,
         inputs=typed_section(data, "inputs", InputSettings, path),
         noise_floor=typed_section(data, "noise_floor", NoiseFloor, path),
         fit=FitSettings(**{**fit.__dict__, "jacobian_step": MappingProxyType(steps)}),

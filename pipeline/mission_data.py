@@ -1,6 +1,10 @@
 """A mission as the simulator sees it: the adapter from state and control tables to simulator inputs and
 measured states, used by calibration, diagnosis and the residuals alike.
 
+The fault catalogue's columns (``fault``, ``fault_kind``) are never read here: a log to score has no
+catalogue, so the calibration it gets must not depend on one (faulty flight is left out by its own residual,
+`pipeline.calibrate.trim_windows`); the labels only score.
+
 SNAME body axes (x forward, z down), SI units; the 12-state order of Eq. 2.9 (`STATE_NAMES`).
 """
 from __future__ import annotations
@@ -67,7 +71,8 @@ class MissionData:
     depth_rate : ndarray, shape (N,)
         Observed depth rate [m/s].
     usable : ndarray of bool
-        Valid samples of normal flight: no gap, no catalogued fault, below the surface, flying speed.
+        Samples calibration may use: no gap, below the surface, flying speed, pitch within the limit, and not
+        ``excluded`` by the caller.
     noise_pitch, noise_depth_rate : float
         Measurement noise estimates [rad], [m/s] used as residual weights.
     """
@@ -78,14 +83,17 @@ class MissionData:
     measured: np.ndarray
     depth_rate: np.ndarray
     usable: np.ndarray
-    fault: np.ndarray
     noise_pitch: float
     noise_depth_rate: float
     exclusions: Mapping[str, int]
 
 
-def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: CalibrationSettings) -> MissionData:
+def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: CalibrationSettings, *,
+                 excluded: np.ndarray | None = None) -> MissionData:
     """Turn a mission's state and control tables into simulator inputs and measured states.
+
+    ``excluded`` (bool, one per sample) rules samples out beside the gaps, the surface and slow or steep flight;
+    only the evaluation's comparison with a labelled calibration passes one (the catalogued faults).
 
     The logged speed is smoothed over ``speed_smoothing_s`` before it is forced (speed through water is
     the noisiest LRAUV sensor; the reference used the speed command instead); w and q, which only start the
@@ -126,16 +134,16 @@ def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: Calibr
 
     win = settings.windows
     valid = state["valid"].to_numpy(bool) & control["valid"].to_numpy(bool) & np.isfinite(depth_rate)
-    fault = state["fault"].to_numpy(bool) if "fault" in state else np.zeros(n, bool)
+    ruled_out = np.zeros(n, bool) if excluded is None else np.asarray(excluded, dtype=bool)
     shallow = measured[:, Z] < win.min_depth_m
     slow = measured[:, U] < win.min_speed_m_s
     steep = np.abs(np.degrees(measured[:, THETA])) > win.max_abs_pitch_deg
-    usable = valid & ~fault & ~shallow & ~slow & ~steep
-    exclusions = {"gap or invalid": int((~valid).sum()), "catalogued fault": int(fault.sum()),
-                  "at the surface": int(shallow.sum()), "too slow": int(slow.sum()),
-                  "pitch beyond limit": int(steep.sum())}
+    usable = valid & ~ruled_out & ~shallow & ~slow & ~steep
+    exclusions = {"gap or invalid": int((~valid).sum()), "at the surface": int(shallow.sum()),
+                  "too slow": int(slow.sum()), "pitch beyond limit": int(steep.sum()),
+                  **({"excluded by the caller": int(ruled_out.sum())} if excluded is not None else {})}
     floor = settings.noise_floor
     theta_obs = np.where(valid, column(state, "theta"), np.nan)
-    return MissionData(mission, time, controls, measured, depth_rate, usable, fault,
+    return MissionData(mission, time, controls, measured, depth_rate, usable,
                        _noise_sd(theta_obs, math.radians(floor.pitch_deg)),
                        _noise_sd(np.where(valid, depth_rate, np.nan), floor.depth_rate_m_s), exclusions)

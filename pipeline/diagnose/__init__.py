@@ -3,6 +3,8 @@ the model, measure the gain.
 
 `diagnose_missions` runs the steps on the tables of logs of one vehicle given together:
 
+0. windows of normal flight, those whose own residual is far out left out (`pipeline.calibrate.trim_windows`):
+   the fault catalogue is never read, so a log to score is calibrated as a labelled one;
 1. baseline residuals against the regressors that tell the causes apart (`analysis`);
 2. greedy forward selection over the catalogue of extensions, scored by leave-one-window-out
    cross-validation with a stopping rule (`selection`);
@@ -23,7 +25,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from pipeline.archive.grid import MissionTables
-from pipeline.calibrate import WindowProblem, WindowSelection, fit, select_windows
+from pipeline.calibrate import WindowProblem, WindowSelection, evenly_spread, fit, select_windows, trim_windows
 from pipeline.calibration import CalibratedCause, Calibration
 from pipeline.calibration_settings import CalibrationSettings
 from pipeline.diagnose.adequacy import (
@@ -182,20 +184,21 @@ class PreparedLog:
     windows: WindowSelection
 
 
-def prepare_log(tables: MissionTables, vehicle: VehicleConfig, settings: CalibrationSettings) -> PreparedLog:
-    """A log's data and windows; a log without a window of normal flight is a `CalibrationError`."""
-    data = mission_data(tables, vehicle, settings)
-    return PreparedLog(data, select_windows(data, settings))
+def prepare_log(tables: MissionTables, vehicle: VehicleConfig, settings: CalibrationSettings, *,
+                excluded: np.ndarray | None = None) -> PreparedLog:
+    """A log's data and windows of normal flight, judged by their own residual (`trim_windows`), never by the
+    fault catalogue; ``excluded`` samples (`mission_data`) are ruled out beside. A log without a window of normal
+    flight is a `CalibrationError`."""
+    data = mission_data(tables, vehicle, settings, excluded=excluded)
+    return PreparedLog(data, trim_windows(vehicle, data, select_windows(data, settings), settings))
 
 
 def structure_windows(prepared: PreparedLog, structure: StructureSettings) -> LogWindows:
     """The log's fitted windows that enter the structural fit: at most ``fit.max_windows_per_log``, evenly
     spread over the log (the catalogue afterwards fits on all of them)."""
     starts = prepared.windows.fit_starts
-    cap = structure.fit.max_windows_per_log
-    if starts.size > cap:
-        starts = starts[np.linspace(0, starts.size - 1, cap).round().astype(int)]
-    return LogWindows(prepared.data, starts, prepared.windows.length)
+    return LogWindows(prepared.data, starts[evenly_spread(starts.size, structure.fit.max_windows_per_log)],
+                      prepared.windows.length)
 
 
 def diagnose_missions(tables: Sequence[MissionTables], vehicle: VehicleConfig, settings: CalibrationSettings,

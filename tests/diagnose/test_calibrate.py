@@ -5,7 +5,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.calibrate import CalibrationError, FreeCoefficient, WindowProblem, fit, select_windows
+from pipeline.calibrate import CalibrationError, FreeCoefficient, WindowProblem, fit, select_windows, trim_windows
+from pipeline.archive.grid import MissionTables
 from pipeline.calibration_settings import load_calibration_settings
 from pipeline.mission_data import mission_data
 from pipeline.diagnose.selection import cross_validate, jackknife_interval
@@ -13,6 +14,8 @@ from pipeline.errors import ConfigError
 from pipeline.vehicle.extensions import ModelExtensions
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from hidden import BASE_SEED  # noqa: E402
 from open_loop import open_loop_tables  # noqa: E402
 
 
@@ -21,10 +24,10 @@ def settings():
     return load_calibration_settings()
 
 
-def test_windows_avoid_gaps_faults_and_interleave_heldout(tethys, settings):
+def test_windows_avoid_gaps_interleave_heldout_and_never_read_the_catalogue(tethys, settings):
+    rng = np.random.default_rng(BASE_SEED + 400)
     tables = open_loop_tables(tethys, ModelExtensions(), 2.0, seed=1)
     tables.state.loc[1000:1040, "valid"] = False  # a 16 s gap
-    tables.state.loc[5000:5600, "fault"] = True  # a catalogued fault
     data = mission_data(tables, tethys, settings)
     windows = select_windows(data, settings)
     every = np.sort(np.concatenate([windows.fit_starts, windows.heldout_starts]))
@@ -33,9 +36,53 @@ def test_windows_avoid_gaps_faults_and_interleave_heldout(tethys, settings):
     for start in every:
         block = slice(start, start + length)
         assert data.usable[block].all()
-    assert not any(s <= 1020 < s + length or s <= 5300 < s + length for s in every)
+    assert not any(s <= 1020 < s + length for s in every)
     assert windows.heldout_starts.size == every.size // 4
     assert set(windows.heldout_starts) == set(every[3::4])
+
+    labelled = open_loop_tables(tethys, ModelExtensions(), 2.0, seed=1)
+    labelled.state.loc[1000:1040, "valid"] = False
+    start = int(rng.integers(0, len(labelled.state) - 3000))
+    labelled.state.loc[start:start + int(rng.integers(300, 3000)), "fault"] = True  # a catalogued fault
+    labelled.state["fault_kind"] = np.where(labelled.state["fault"], "elevator_loss", "")
+    unlabelled = open_loop_tables(tethys, ModelExtensions(), 2.0, seed=1)
+    unlabelled.state.loc[1000:1040, "valid"] = False
+    for other in (labelled, MissionTables(unlabelled.state.drop(columns="fault"), unlabelled.control,
+                                          unlabelled.metadata)):
+        again = mission_data(other, tethys, settings)
+        np.testing.assert_array_equal(again.usable, data.usable)
+        assert again.exclusions == data.exclusions
+        chosen = select_windows(again, settings)
+        np.testing.assert_array_equal(chosen.fit_starts, windows.fit_starts)
+        np.testing.assert_array_equal(chosen.heldout_starts, windows.heldout_starts)
+
+    ruled_out = labelled.state["fault"].to_numpy(bool)
+    kept = select_windows(mission_data(labelled, tethys, settings, excluded=ruled_out), settings)
+    for start in np.concatenate([kept.fit_starts, kept.heldout_starts]):
+        assert not ruled_out[start:start + length].any()
+
+
+def test_windows_a_stretch_of_wrong_elevator_reads_are_trimmed_and_no_other(tethys, settings):
+    """The logged elevator reads wrong (a drawn offset) over a drawn stretch: the windows there, which no
+    catalogue marks, are left out by their residual, and normal windows are kept."""
+    rng = np.random.default_rng(BASE_SEED + 401)
+    tables = open_loop_tables(tethys, ModelExtensions(), 2.0, seed=4)
+    n = len(tables.control)
+    length = int(rng.integers(1500, 4500))  # 10-30 min at 0.4 s
+    start = int(rng.integers(0, n - length))
+    wrong = slice(start, start + length)
+    tables.control.loc[start:start + length - 1, "elevator"] += np.radians(rng.choice([-1, 1]) * rng.uniform(1.5, 4.0))
+    data = mission_data(tables, tethys, settings)
+    windows = select_windows(data, settings)
+    trimmed = trim_windows(tethys, data, windows, settings)
+    size = windows.length
+    for name in ("fit_starts", "heldout_starts"):
+        before, after = getattr(windows, name), getattr(trimmed, name)
+        inside = {s for s in before if s + size > wrong.start + size // 4 and s < wrong.stop - size // 4}
+        assert inside and not inside & set(after), (name, start, length)
+        normal = {s for s in before if s + size <= wrong.start or s >= wrong.stop}
+        assert len(normal - set(after)) <= 0.02 * len(normal), (name, sorted(normal - set(after)))
+    assert trimmed.rejected["residual beyond the robust limit"] == windows.used - trimmed.used
 
 
 def test_short_log_gets_shorter_windows_and_no_usable_log_is_an_error(tethys, settings):
