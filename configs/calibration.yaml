@@ -15,17 +15,20 @@ windows:
   max_fit_s: 14400.0       # the fitted windows (evenly spread) cover at most this much flight [s], for speed
 
 trimming:                  # windows judged by their own residual, never by the fault catalogue (which only scores)
-  coverage: 0.5            # every extension is fitted at once on this fraction of the fitted windows, those it fits
-                           # best (least trimmed squares: up to half the windows may be faulty and the fit holds)
-  max_fit_windows: 40      # of those, at most this many (evenly spread) enter that fit, for speed
-  max_rounds: 3            # refits on the best-fitting fraction until it no longer changes (it settled in 3 on the
-                           # 18 missions below)
+  coverage: 0.5            # every extension is fitted at once on all fitted windows, then on this fraction of them,
+                           # those the last fit fits best (least trimmed squares: up to half the windows may be
+                           # faulty and the fit holds)
+  max_fit_windows: 20      # at most this many (evenly spread) enter each of those fits, for speed: 2-6 s CPU a 2 h
+                           # mission with 20 (4-14 s with 40), the same windows dropped on the missions below
+  max_rounds: 2            # refits on the best-fitting fraction until it no longer changes
   limit_mads: 10.0         # a window whose residual RMS (noise units) lies more than this many scaled MADs above
-                           # the fitted windows' median is not normal flight. On 2 h synthesised missions with each
-                           # hidden effect at the top of its range and no fault, normal windows reached 7.6 MADs;
-                           # windows inside an elevator-lift loss (lift 0.2-0.42), a collision or a seafloor
-                           # 16.8 MADs and beyond. A jammed elevator or a stuck battery is logged as it acts and
-                           # leaves no residual here: calibration on it is calibration on consistent data
+                           # the fitted windows' median (both of the windows within the limit, iterated) is not
+                           # normal flight. On 2 h synthesised missions with each hidden effect at the top of its
+                           # range and no fault, normal windows reached 9.6 MADs; windows inside an elevator-lift
+                           # loss (lift 0.2-0.42), a collision or a seafloor lay 14.6 MADs out and beyond (7.8 where
+                           # an elevator offset of 2.7 deg hid part of a lift loss to 0.31). A jammed elevator or a
+                           # stuck battery is logged as it acts and leaves no residual here: calibration on it is
+                           # calibration on consistent data
 
 inputs:
   speed_smoothing_s: 10.0  # centred moving average of the logged speed before it is forced (it is noisy)

@@ -351,41 +351,68 @@ def window_rms(problem: WindowProblem, values: np.ndarray) -> np.ndarray:
 
 
 def robust_limit(values: np.ndarray, mads: float) -> float:
-    """The median of ``values`` plus ``mads`` scaled median absolute deviations (1.4826 MAD: a normal s.d.)."""
-    median = float(np.median(values))
-    return median + mads * 1.4826 * float(np.median(np.abs(values - median)))
+    """The median of ``values`` plus ``mads`` scaled median absolute deviations (1.4826 MAD: a normal s.d.), of
+    the values within the limit so far, until no further value falls beyond it: where a third of the values are
+    far out, they widen the first MAD enough to hide some of themselves (a 20-minute loss of elevator lift in a
+    one-hour mission kept 7 of its 20 windows)."""
+    within = np.ones(values.size, bool)
+    while True:
+        median = float(np.median(values[within]))
+        limit = median + mads * 1.4826 * float(np.median(np.abs(values[within] - median)))
+        narrower = within & (values <= limit)
+        if narrower.sum() == within.sum():
+            return limit
+        within = narrower
 
 
 def trim_windows(vehicle: VehicleConfig, data: MissionData, windows: WindowSelection,
                  settings: CalibrationSettings) -> WindowSelection:
     """``windows`` without those whose own residual says they are not normal flight; no label is read.
 
-    Least trimmed squares over windows: every extension is fitted at once (one start from neutral) on the
-    ``trimming.coverage`` fraction of fitted windows that the neutral model fits best (at most
-    ``max_fit_windows`` of them, evenly spread), then on the fraction that this fit fits best, until that
-    fraction stays the same (at most ``max_rounds`` fits). With coverage ½ up to half the windows may be faulty
-    before the fit that judges them follows the faults. A window, fitted or held out, whose residual RMS under
-    the last fit lies more than ``limit_mads`` scaled MADs above the fitted windows' median is dropped: a fault
-    the catalogue extensions cannot absorb leaves its windows far out, a hidden effect does not. Held-out
-    windows are judged by that fit, never fitted.
+    Least trimmed squares over windows (`trimmed_fit_rms`) judges every window, fitted or held out, by one fit
+    of every extension at once; a window whose residual RMS under it lies beyond the fitted windows'
+    `robust_limit` (``trimming.limit_mads``) is dropped: a fault the catalogue's extensions cannot absorb leaves
+    its windows far out, a hidden effect does not. Held-out windows are judged by that fit, never fitted.
+    """
+    fitted = windows.fit_starts.size
+    rms = trimmed_fit_rms(vehicle, data, windows, settings)
+    normal = rms <= robust_limit(rms[:fitted], settings.trimming.limit_mads)
+    dropped = int((~normal).sum())
+    rejected = {**windows.rejected, **({"residual beyond the robust limit": dropped} if dropped else {})}
+    return replace(windows, fit_starts=windows.fit_starts[normal[:fitted]],
+                   heldout_starts=windows.heldout_starts[normal[fitted:]], rejected=rejected)
+
+
+def trimmed_fit_rms(vehicle: VehicleConfig, data: MissionData, windows: WindowSelection,
+                    settings: CalibrationSettings) -> np.ndarray:
+    """Residual RMS [noise units] of every window (fitted, then held out) under a least-trimmed-squares fit of
+    every extension at once over the fitted windows.
+
+    Every extension is fitted (one start from neutral, at most ``trimming.max_fit_windows`` windows, evenly
+    spread) on all fitted windows, then on the ``coverage`` fraction of them that the last fit fits best, until
+    that fraction stays the same (at most ``max_rounds`` refits). All windows together are led by normal flight
+    unless most are faulty, and the robust loss (``fit.loss``) limits what the faulty ones pull; the best
+    fraction is then normal flight, with coverage 1/2 while up to half the windows are faulty. Starting instead
+    from the fraction the neutral model fits best failed where a hidden effect shows less in a fault than in
+    normal flight (an elevator offset of 2.7 deg under a loss of elevator lift: the fit followed the fault).
     """
     trim = settings.trimming
     fitted = windows.fit_starts.size
     judged = WindowProblem(vehicle, data, np.concatenate([windows.fit_starts, windows.heldout_starts]),
                            windows.length, EXTENSION_NAMES, settings)
     count = max(1, math.ceil(trim.coverage * fitted))
-    rms = window_rms(judged, judged.neutral)
-    best = None
-    for _ in range(trim.max_rounds):
-        chosen = np.sort(np.argsort(rms[:fitted], kind="stable")[:count])
-        if best is not None and np.array_equal(chosen, best):
-            break
-        best = chosen
-        subset = windows.fit_starts[best[evenly_spread(best.size, trim.max_fit_windows)]]
+
+    def rms_of_fit_on(chosen: np.ndarray) -> np.ndarray:
+        subset = windows.fit_starts[chosen[evenly_spread(chosen.size, trim.max_fit_windows)]]
         problem = WindowProblem(vehicle, data, subset, windows.length, EXTENSION_NAMES, settings)
-        rms = window_rms(judged, fit(problem, starts=1).values)
-    normal = rms <= robust_limit(rms[:fitted], trim.limit_mads)
-    dropped = int((~normal).sum())
-    rejected = {**windows.rejected, **({"residual beyond the robust limit": dropped} if dropped else {})}
-    return replace(windows, fit_starts=windows.fit_starts[normal[:fitted]],
-                   heldout_starts=windows.heldout_starts[normal[fitted:]], rejected=rejected)
+        return window_rms(judged, fit(problem, starts=1).values)
+
+    chosen = np.arange(fitted)
+    rms = rms_of_fit_on(chosen)
+    for _ in range(trim.max_rounds):
+        best = np.sort(np.argsort(rms[:fitted], kind="stable")[:count])
+        if np.array_equal(best, chosen):
+            break
+        chosen = best
+        rms = rms_of_fit_on(chosen)
+    return rms

@@ -93,7 +93,7 @@ def _cmd_ingest(args: argparse.Namespace) -> int:
 
 
 def _cmd_diagnose(args: argparse.Namespace) -> int:
-    from pipeline.archive import find_fault_catalogue, identify_log, load_fault_catalogue, log_entry
+    from pipeline.archive import identify_log, log_entry
     from pipeline.calibration_settings import load_calibration_settings
     from pipeline.diagnose import prepare_log
     from pipeline.diagnose.report import write_json, write_report
@@ -103,7 +103,6 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
     from pipeline.runner import calibrate_together, mission_vehicle, tabulate
 
     settings = load_calibration_settings(args.settings)
-    given = load_fault_catalogue(args.faults) if args.faults else None
     # Logs are grouped by the vehicle configuration they are simulated with: where a vehicle's model fails,
     # its logs identify its structure together; logs of different vehicles are never identified jointly.
     groups: dict[tuple, tuple] = {}
@@ -111,11 +110,9 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
     results, failed = [], 0
     for path in args.logs:
         try:
-            catalogue = next((c for c in map(find_fault_catalogue, Path(path).resolve().parents) if c), None)
-            faults = given if given is not None else (load_fault_catalogue(catalogue) if catalogue else [])
             log = identify_log(log_entry(path))
             vehicle = mission_vehicle(log.vehicle, args.vehicle)
-            tables = tabulate(log, vehicle, faults=faults)
+            tables = tabulate(log, vehicle)  # no catalogue: calibration leaves faulty windows out by their residual
             prepared = prepare_log(tables, vehicle, settings)
         except CalibrationError as refusal:  # no window of normal flight: what kind of test, what it identifies
             try:
@@ -194,7 +191,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
     settings = load_classifier_settings(args.classifiers) if args.classifiers else None
     result = evaluate_archive(args.archive, faults=args.faults, data_dir=args.data, vehicle=args.vehicle,
-                              tracking_uri=args.tracking_uri, settings=settings)
+                              tracking_uri=args.tracking_uri, settings=settings, compare_labels=args.compare_labels)
     for name, summary in result["classifiers"].items():
         if "error" in summary:
             print(f"{name}: error: {summary['error']}")
@@ -205,6 +202,12 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
               f" {ClassifierRun(**summary['run']).role_text()}")
     for failure in result["failed"]:
         print(f"lrauv-fdd: error: {failure['mission']} ({failure['stage']}): {failure['error']}", file=sys.stderr)
+    if "calibration_labels" in result:
+        labels = result["calibration_labels"]
+        print(f"calibration without labels: {labels['same_causes']} of {labels['missions']} missions with catalogued "
+              f"faults name the causes the labelled calibration names; held-out pitch RMSE changes by at most "
+              f"{labels['max_heldout_rmse_change_deg']:.3f} deg; fault/normal residual separation at least "
+              f"{labels['min_separation_ratio']:.2f} of the labelled one")
     print(f"evaluated {result['missions']} missions, {len(result['failed'])} failed; see the runs with: "
           f"{result['mlflow_ui']}")
     if args.json:
@@ -267,8 +270,6 @@ def build_parser() -> argparse.ArgumentParser:
     diag = commands.add_parser("diagnose", help="calibrate and diagnose mission logs: what the model gets wrong, and why")
     diag.add_argument("logs", nargs="+", type=Path, metavar="LOG")
     diag.add_argument("--vehicle", type=Path, help="vehicle YAML (default: the log's vehicle if configured, else Tethys)")
-    diag.add_argument("--faults", type=Path, help="fault catalogue CSV; catalogued faults are not calibrated on "
-                                                  "(default: the nearest faults.csv above each log, as in an archive)")
     diag.add_argument("--settings", type=Path, help="calibration settings YAML (default configs/calibration.yaml)")
     diag.add_argument("--json", type=Path, help="write one JSON object per log (a list) to this file")
     diag.add_argument("--report", type=Path, help="folder for the Markdown report, figures and calibrated model")
@@ -291,6 +292,9 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--tracking-uri", help="MLflow store (default configs/classifiers.yaml, or "
                                                  "$LRAUV_FDD_MLFLOW_URI)")
     evaluate.add_argument("--classifiers", type=Path, help="classifier settings YAML (default configs/classifiers.yaml)")
+    evaluate.add_argument("--compare-labels", action="store_true",
+                          help="also calibrate every mission with catalogued faults with them ruled out, and report "
+                               "beside the label-free calibration that is used (about doubles their calibration time)")
     evaluate.set_defaults(handler=_cmd_evaluate)
 
     score = commands.add_parser("score", help="fault probability over time of one log under a registered classifier")

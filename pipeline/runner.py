@@ -4,8 +4,9 @@ pooled classifiers.
 Each stage is one function of the stage before; the command line (`lrauv-fdd diagnose`, `evaluate`,
 `score`) and the Dagster assets call these same functions, so there is one path for the data.
 `evaluate_archive` runs the chain over a whole archive with a cache under ``data_dir``: ``tables/``
-(Parquet), ``calibration/<mission>/<key>/<mission>.calibration.yaml`` (the key hashes the tables' content,
-the calibration settings and the vehicle files, so a rerun on unchanged data reuses every calibration),
+(Parquet), ``calibration/<mission>/<key>/<mission>.calibration.yaml`` (the key hashes the tables' content but
+for the catalogue's labels, which calibration never reads, the calibration settings and the vehicle files, so
+a rerun on unchanged data, or with a corrected catalogue, reuses every calibration),
 ``residuals/<mission>.parquet``, ``figures/``. A mission that fails at any stage is reported in one line and
 left out; the others finish.
 """
@@ -17,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
+import numpy as np
 import pandas as pd
 
 from pipeline.archive import (
@@ -33,9 +35,16 @@ from pipeline.archive import (
     scan_archive,
 )
 from pipeline.archive.discover import FaultInterval, LogEntry, sha256_of
+from pipeline.archive.grid import CATALOGUE_COLUMNS
 from pipeline.archive.store import METADATA_NAME, table_paths
 from pipeline.atomic import atomic_path
 from pipeline.calibration import Calibration
+from pipeline.calibration_labels import (
+    comparison_summary,
+    heldout_pitch_rmse_deg,
+    mission_comparison,
+    residual_separation,
+)
 from pipeline.calibration_settings import CalibrationSettings, default_settings_path, load_calibration_settings
 from pipeline.classify.figures import mission_figures, roc_figure
 from pipeline.classify.indicators import training_set
@@ -50,7 +59,7 @@ from pipeline.classify.registry import ClassifierRun, load_model, log_classifier
 from pipeline.classify.residuals import mission_residuals
 from pipeline.classify.scoring import score_frame
 from pipeline.classify.settings import ClassifierSettings, load_classifier_settings
-from pipeline.diagnose import Diagnosis, PreparedLog, diagnose_mission, diagnose_prepared
+from pipeline.diagnose import Diagnosis, PreparedLog, diagnose_prepared, prepare_log
 from pipeline.errors import ArchiveError, LrauvFddError
 from pipeline.package import package_version
 from pipeline.structure_settings import StructureSettings, default_structure_path
@@ -87,9 +96,10 @@ def tabulate(log: LogIdentity, vehicle: VehicleConfig, *, faults: Sequence[Fault
 
 
 def calibrate(tables: MissionTables, vehicle: VehicleConfig, settings: CalibrationSettings, *,
-              code_version: str) -> tuple[Diagnosis, Calibration]:
-    """Diagnose the mission and take its calibrated model (`pipeline.diagnose.diagnose_mission`)."""
-    diagnosis = diagnose_mission(tables, vehicle, settings)
+              code_version: str, excluded: np.ndarray | None = None) -> tuple[Diagnosis, Calibration]:
+    """Diagnose the mission and take its calibrated model (`pipeline.diagnose.diagnose_prepared`). The fault
+    catalogue is never read; ``excluded`` samples are ruled out beside (only `label_comparison` passes any)."""
+    (diagnosis,) = diagnose_prepared([prepare_log(tables, vehicle, settings, excluded=excluded)], vehicle, settings)
     return diagnosis, diagnosis.calibration(code_version=code_version)
 
 
@@ -141,28 +151,56 @@ def pooled_classifier(training: pd.DataFrame, indicator_set: str, settings: Clas
 # --- a whole archive -----------------------------------------------------------------------------------
 
 
-def calibration_key(tables: MissionTables, vehicle: VehicleConfig, settings_path: Path) -> str:
-    """Hex key of what a calibration depends on: the tables' content, the settings file, the structural
-    catalogue and adequacy thresholds, the vehicle files."""
+def calibration_key(tables: MissionTables, vehicle: VehicleConfig, settings_path: Path,
+                    excluded: np.ndarray | None = None) -> str:
+    """Hex key of what a calibration depends on: the tables' content but for the catalogue's labels, the
+    settings file, the structural catalogue and adequacy thresholds, the vehicle files, and the ``excluded``
+    samples when there are any (their key ends in ``-excluded``)."""
     digest = hashlib.sha256()
-    for frame in (tables.state, tables.control):
+    for frame in (tables.state.drop(columns=list(CATALOGUE_COLUMNS), errors="ignore"), tables.control):
         digest.update(pd.util.hash_pandas_object(frame, index=True).to_numpy().tobytes())
     for path in (settings_path, default_structure_path(), *vehicle.files):
         digest.update(Path(path).read_bytes())
-    return digest.hexdigest()[:16]
+    if excluded is None:
+        return digest.hexdigest()[:16]
+    digest.update(np.packbits(np.asarray(excluded, dtype=bool)).tobytes())
+    return digest.hexdigest()[:16] + "-excluded"
 
 
 def cached_calibration(tables: MissionTables, vehicle: VehicleConfig, settings: CalibrationSettings,
-                       cache_dir: Path, *, settings_path: Path, code_version: str) -> Calibration:
+                       cache_dir: Path, *, settings_path: Path, code_version: str,
+                       excluded: np.ndarray | None = None) -> Calibration:
     """The mission's calibrated model, from the cache when its key matches, else by `calibrate`."""
     mission = str(tables.metadata.get("mission_id", "mission"))
-    folder = cache_dir / mission / calibration_key(tables, vehicle, settings_path)
+    folder = cache_dir / mission / calibration_key(tables, vehicle, settings_path, excluded)
     path = folder / f"{mission}.calibration.yaml"
     if path.exists():
         return Calibration.read(path)
-    _, calibration = calibrate(tables, vehicle, settings, code_version=code_version)
+    _, calibration = calibrate(tables, vehicle, settings, code_version=code_version, excluded=excluded)
     calibration.write(folder)
     return calibration
+
+
+def label_comparison(tables: MissionTables, vehicle: VehicleConfig, calibration: Calibration, frame: pd.DataFrame,
+                     settings: CalibrationSettings, classifier: ClassifierSettings, cache_dir: Path, *,
+                     settings_path: Path, code_version: str) -> dict[str, Any] | None:
+    """The label-free ``calibration`` of a mission beside one calibrated with its catalogued fault samples ruled
+    out (`pipeline.calibration_labels`), ``frame`` being the label-free residuals; None without catalogued faults
+    (the labelled calibration would be the same computation). The labelled calibration is cached as the other."""
+    catalogued = tables.state["fault"].to_numpy(bool)
+    if not catalogued.any():
+        return None
+    labelled = cached_calibration(tables, vehicle, settings, cache_dir, settings_path=settings_path,
+                                  code_version=code_version, excluded=catalogued)
+    free_windows, labelled_windows = prepare_log(tables, vehicle, settings), prepare_log(tables, vehicle, settings,
+                                                                                        excluded=catalogued)
+    rmse = tuple(heldout_pitch_rmse_deg(c, vehicle, labelled_windows, settings) for c in (calibration, labelled))
+    separation = (residual_separation(frame),
+                  residual_separation(residuals(tables, vehicle, labelled, settings, classifier)))
+    return mission_comparison(calibration, labelled, catalogued=catalogued, windows_label_free=free_windows.windows,
+                              usable=free_windows.data.usable, heldout_rmse_deg=rmse,
+                              heldout_windows=int(labelled_windows.windows.heldout_starts.size),
+                              separation=separation)
 
 
 def current_tables(entry: LogEntry, tables_dir: Path, catalogue: Path | None) -> MissionTables | None:
@@ -228,7 +266,7 @@ def one_line(exc: BaseException) -> str:
 def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = None, data_dir: str | Path,
                      vehicle: str | Path | None = None, tracking_uri: str | None = None, progress: bool = True,
                      settings: ClassifierSettings | None = None, calibration_settings: str | Path | None = None,
-                     experiment: str | None = None) -> dict[str, Any]:
+                     experiment: str | None = None, compare_labels: bool = False) -> dict[str, Any]:
     """Evaluate every mission of an archive and fit, evaluate and register the pooled classifiers.
 
     Parameters
@@ -245,6 +283,9 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
         MLflow store (default `ClassifierSettings.tracking_uri`).
     progress : bool
         Report mission by mission on stderr (a tqdm bar on a terminal).
+    compare_labels : bool
+        Calibrate every mission with catalogued faults a second time, with those samples ruled out, and set it
+        beside the label-free calibration that is used (`label_comparison`): about doubles their calibration.
 
     Returns
     -------
@@ -252,7 +293,9 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
         ``{"classifiers": {set: evaluation JSON + "run"}, "prospective": {set: evaluation JSON + "splits",
         "skipped"}, "missions": N, "failed": [{"mission", "stage", "error"}], "tracking_uri": ...,
         "mlflow_ui": ...}``; every evaluation JSON has ``lost_samples``, the usable samples of missions
-        whose residuals had a non-finite indicator (they fail at the ``residuals`` stage).
+        whose residuals had a non-finite indicator (they fail at the ``residuals`` stage). With
+        ``compare_labels``, ``"calibration_labels"`` (`pipeline.calibration_labels.comparison_summary`); a
+        comparison that fails is reported in ``failed`` (stage ``label comparison``) and loses no mission.
     """
     settings = settings or load_classifier_settings()
     root, data_dir = Path(archive_root), Path(data_dir)
@@ -265,7 +308,7 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
     code_version = package_version()
     scan = scan_archive(root)
     bar = _Progress(len(scan.entries), progress)
-    frames, vehicles, lost = [], {}, 0
+    frames, vehicles, lost, compared, without_faults = [], {}, 0, [], []
     failed = [{"mission": c.mission_id, "stage": "discover", "error": str(c)} for c in scan.conflicts]
     for conflict in scan.conflicts:
         bar.line(f"{conflict.mission_id}: SKIPPED: {conflict}")
@@ -302,9 +345,27 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
         usable = frame["usable"].to_numpy(bool)
         bar.step(entry.mission_id, f"calibration {calibration.version}, {int(usable.sum())} usable samples, "
                                    f"{int(frame['fault'].to_numpy()[usable].sum())} catalogued fault samples")
+        if compare_labels:
+            try:
+                comparison = label_comparison(tables, mission_vehicle_, calibration, frame, calibration_settings_,
+                                              settings, data_dir / "calibration", settings_path=settings_path,
+                                              code_version=code_version)
+            except Exception as exc:  # noqa: BLE001 - a failed check is reported; the mission stays evaluated
+                failed.append({"mission": entry.mission_id, "stage": "label comparison", "error": one_line(exc)})
+                bar.line(f"{entry.mission_id}: label comparison FAILED: {one_line(exc)}")
+                continue
+            if comparison is None:
+                without_faults.append(entry.mission_id)
+            else:
+                compared.append(comparison)
+                bar.line(f"{entry.mission_id}: causes label-free {comparison['causes']['label_free']}, labelled "
+                         f"{comparison['causes']['labelled']}; held-out RMSE change "
+                         f"{comparison['heldout_rmse_change_deg']:+.3f} deg")
     bar.close()
     result: dict[str, Any] = {"classifiers": {}, "prospective": {}, "missions": len(frames), "failed": failed,
                               "tracking_uri": tracking_uri, "mlflow_ui": ui_command(tracking_uri)}
+    if compare_labels:
+        result["calibration_labels"] = comparison_summary(compared, without_faults)
     if not frames:
         return result
     training = training_set(frames, settings)
@@ -356,8 +417,8 @@ def score_log(log_path: str | Path, model_uri: str, *, vehicle: str | Path | Non
     vehicle : str or Path, optional
         Vehicle YAML (default: the log's vehicle if configured, else Tethys).
     calibration : str or Path, optional
-        A ``<mission>.calibration.yaml``; without it the log is calibrated first (robust loss, with no
-        catalogue to leave faults out).
+        A ``<mission>.calibration.yaml``; without it the log is calibrated first, as every log is: without a
+        catalogue, faulty windows left out by their own residual.
     tracking_uri : str, optional
         Store holding the model (default `ClassifierSettings.tracking_uri`).
     trust_local_model : bool

@@ -34,6 +34,8 @@ STATE_UNITS: dict[str, str] = {
     "phi": "rad", "theta": "rad", "psi": "rad",
     "valid": "bool", "fault": "bool", "fault_kind": "text", "syslog_critical": "bool",
 }
+#: The fault catalogue's columns of the state table: labels for scoring, never read by calibration.
+CATALOGUE_COLUMNS = ("fault", "fault_kind")
 #: Control columns are named after the canonical variables: measured actuator states, then commands.
 CONTROL_MEASURED = ("elevator", "rudder", "propeller_rate", "mass_position", "buoyancy_volume")
 CONTROL_COMMANDS = (
