@@ -405,7 +405,10 @@ def trimmed_fit_rms(vehicle: VehicleConfig, data: MissionData, windows: WindowSe
     def rms_of_fit_on(chosen: np.ndarray) -> np.ndarray:
         subset = windows.fit_starts[chosen[evenly_spread(chosen.size, trim.max_fit_windows)]]
         problem = WindowProblem(vehicle, data, subset, windows.length, EXTENSION_NAMES, settings)
-        return window_rms(judged, fit(problem, starts=1).values)
+        # Every extension at once: the Jacobian dominates the cost, as in the structural fit, and with the
+        # initial-state directions held, a refit on the best half of a lift slope of 0.5 ran to a pitch damping
+        # at its bound, which fitted half the normal windows and dropped the other 45.
+        return window_rms(judged, fit(problem, starts=1, hold_projection=False).values)
 
     chosen = np.arange(fitted)
     rms = rms_of_fit_on(chosen)
