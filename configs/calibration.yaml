@@ -10,10 +10,27 @@ windows:
   min_depth_m: 2.0         # shallower is "at the surface"
   min_speed_m_s: 0.3       # slower and the fin model (and the vehicle) do not fly
   max_abs_pitch_deg: 60.0
-  heldout_every: 4         # every 4th usable window is held out of fitting and selection, for the gain
+  heldout_every: 4         # every 4th usable window is held out of fitting and selection, for the gain (held-out
+                           # windows are judged by the trimming, never fitted by it)
   max_fit_s: 7200.0        # the fitted windows (evenly spread) cover at most this much flight [s], for speed: on
                            # four 6 h benchmark missions 7200 instead of 14400 named the same causes, estimates
                            # within 4 %, held-out RMSE within 0.004 deg, in 25-35 % less CPU
+
+trimming:                  # windows judged by their own residual, never by the fault catalogue (which only scores)
+  coverage: 0.5            # every extension is fitted at once on all fitted windows, then on this fraction of them,
+                           # those the last fit fits best (least trimmed squares: up to half the windows may be
+                           # faulty and the fit holds)
+  max_fit_windows: 20      # at most this many (evenly spread) enter each of those fits, for speed: 2-6 s CPU a 2 h
+                           # mission with 20 (4-14 s with 40), the same windows dropped on the missions below
+  max_rounds: 2            # refits on the best-fitting fraction until it no longer changes
+  limit_mads: 10.0         # a window whose residual RMS (noise units) lies more than this many scaled MADs above
+                           # the fitted windows' median (both of the windows within the limit, iterated) is not
+                           # normal flight. On 2 h synthesised missions with each hidden effect at the top of its
+                           # range and no fault, normal windows reached 9.6 MADs; windows inside an elevator-lift
+                           # loss (lift 0.2-0.42), a collision or a seafloor lay 14.6 MADs out and beyond (7.8 where
+                           # an elevator offset of 2.7 deg hid part of a lift loss to 0.31). A jammed elevator or a
+                           # stuck battery is logged as it acts and leaves no residual here: calibration on it is
+                           # calibration on consistent data
 
 inputs:
   speed_smoothing_s: 10.0  # centred moving average of the logged speed before it is forced (it is noisy)

@@ -1,7 +1,9 @@
 """Per-mission calibration: output-error fits of named model extensions over many windows at once.
 
 The reference tuned an elevator offset by grid search over a few hand-picked 240 s windows (§2.3,
-Appendix C). Here the windows of normal flight are chosen automatically, every window is simulated from
+Appendix C). Here the windows of normal flight are chosen automatically, without the fault catalogue: a
+window is left out by its own residual (`trim_windows`), so a log to score, which has no catalogue, is
+calibrated as a labelled one is. Every window is simulated from
 the measured state at its start (multiple shooting, u, p and φ forced from the log as in §3.2), and the
 extensions are fitted by bounded nonlinear least squares on pitch and depth rate together, each weighted by
 its measurement noise. The Jacobian comes from one batched simulation of all perturbed parameter sets.
@@ -17,8 +19,9 @@ cost.
 """
 from __future__ import annotations
 
+import math
 from contextlib import contextmanager, nullcontext
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Iterator, Mapping, Sequence
 
 import numpy as np
@@ -30,7 +33,7 @@ from pipeline.jit import kernel
 from pipeline.mission_data import THETA, MissionData, depth_rate_of, runs_of
 from pipeline.simulate import DEFAULT_FORCED_STATES, run_segments
 from pipeline.vehicle.config import VehicleConfig
-from pipeline.vehicle.extensions import NEUTRAL, ModelExtensions
+from pipeline.vehicle.extensions import EXTENSION_NAMES, NEUTRAL, ModelExtensions
 from pipeline.vehicle.model import STATE_INDEX, STATE_NAMES
 
 
@@ -67,8 +70,7 @@ def select_windows(data: MissionData, settings: CalibrationSettings) -> WindowSe
 def tile_windows(data: MissionData, settings: CalibrationSettings, length_s: float) -> WindowSelection:
     """Tile every run of usable samples with consecutive windows of ``length_s`` [s].
 
-    A window never spans a gap, a catalogued fault, the surface or slow or steep flight, since runs end
-    there; a run shorter than one window is rejected, under the reason that ended it. Every
+    A window never spans a gap, the surface or slow or steep flight, since runs end there; a run shorter than one window is rejected, under the reason that ended it. Every
     ``heldout_every``-th window is held out (interleaved, so that held-out windows span the same speeds
     and manoeuvres as the fitted ones; with fewer windows than that, the last one is held out); at most
     ``max_fit_s`` of flight in evenly spread windows is fitted.
@@ -89,10 +91,15 @@ def tile_windows(data: MissionData, settings: CalibrationSettings, length_s: flo
     if not held.any() and usable_starts.size >= 2:
         held[-1] = True
     fit_starts, heldout_starts = usable_starts[~held], usable_starts[held]
-    cap = max(1, int(win.max_fit_s // length_s))
-    if fit_starts.size > cap:
-        fit_starts = fit_starts[np.linspace(0, fit_starts.size - 1, cap).round().astype(int)]
+    fit_starts = fit_starts[evenly_spread(fit_starts.size, max(1, int(win.max_fit_s // length_s)))]
     return WindowSelection(length, fit_starts, heldout_starts, rejected)
+
+
+def evenly_spread(count: int, cap: int) -> np.ndarray:
+    """Indices of at most ``cap`` of ``count`` items, evenly spread from the first to the last."""
+    if count <= cap:
+        return np.arange(count)
+    return np.linspace(0, count - 1, cap).round().astype(int)
 
 
 @kernel
@@ -358,3 +365,79 @@ def fit(problem: WindowProblem, initial: Sequence[float] | None = None, *, start
             best = candidate
     assert best is not None
     return best
+
+
+def window_rms(problem: WindowProblem, values: np.ndarray) -> np.ndarray:
+    """RMS of every window's residual at ``values`` (`WindowProblem.residual`: noise units, best initial w, q)."""
+    return np.sqrt(np.mean(problem.residual(values).reshape(problem.windows, -1) ** 2, axis=1))
+
+
+def robust_limit(values: np.ndarray, mads: float) -> float:
+    """The median of ``values`` plus ``mads`` scaled median absolute deviations (1.4826 MAD: a normal s.d.), of
+    the values within the limit so far, until no further value falls beyond it: where a third of the values are
+    far out, they widen the first MAD enough to hide some of themselves (a 20-minute loss of elevator lift in a
+    one-hour mission kept 7 of its 20 windows)."""
+    within = np.ones(values.size, bool)
+    while True:
+        median = float(np.median(values[within]))
+        limit = median + mads * 1.4826 * float(np.median(np.abs(values[within] - median)))
+        narrower = within & (values <= limit)
+        if narrower.sum() == within.sum():
+            return limit
+        within = narrower
+
+
+def trim_windows(vehicle: VehicleConfig, data: MissionData, windows: WindowSelection,
+                 settings: CalibrationSettings) -> WindowSelection:
+    """``windows`` without those whose own residual says they are not normal flight; no label is read.
+
+    Least trimmed squares over windows (`trimmed_fit_rms`) judges every window, fitted or held out, by one fit
+    of every extension at once; a window whose residual RMS under it lies beyond the fitted windows'
+    `robust_limit` (``trimming.limit_mads``) is dropped: a fault the catalogue's extensions cannot absorb leaves
+    its windows far out, a hidden effect does not. Held-out windows are judged by that fit, never fitted.
+    """
+    fitted = windows.fit_starts.size
+    rms = trimmed_fit_rms(vehicle, data, windows, settings)
+    normal = rms <= robust_limit(rms[:fitted], settings.trimming.limit_mads)
+    dropped = int((~normal).sum())
+    rejected = {**windows.rejected, **({"residual beyond the robust limit": dropped} if dropped else {})}
+    return replace(windows, fit_starts=windows.fit_starts[normal[:fitted]],
+                   heldout_starts=windows.heldout_starts[normal[fitted:]], rejected=rejected)
+
+
+def trimmed_fit_rms(vehicle: VehicleConfig, data: MissionData, windows: WindowSelection,
+                    settings: CalibrationSettings) -> np.ndarray:
+    """Residual RMS [noise units] of every window (fitted, then held out) under a least-trimmed-squares fit of
+    every extension at once over the fitted windows.
+
+    Every extension is fitted (one start from neutral, at most ``trimming.max_fit_windows`` windows, evenly
+    spread) on all fitted windows, then on the ``coverage`` fraction of them that the last fit fits best, until
+    that fraction stays the same (at most ``max_rounds`` refits). All windows together are led by normal flight
+    unless most are faulty, and the robust loss (``fit.loss``) limits what the faulty ones pull; the best
+    fraction is then normal flight, with coverage 1/2 while up to half the windows are faulty. Starting instead
+    from the fraction the neutral model fits best failed where a hidden effect shows less in a fault than in
+    normal flight (an elevator offset of 2.7 deg under a loss of elevator lift: the fit followed the fault).
+    """
+    trim = settings.trimming
+    fitted = windows.fit_starts.size
+    judged = WindowProblem(vehicle, data, np.concatenate([windows.fit_starts, windows.heldout_starts]),
+                           windows.length, EXTENSION_NAMES, settings)
+    count = max(1, math.ceil(trim.coverage * fitted))
+
+    def rms_of_fit_on(chosen: np.ndarray) -> np.ndarray:
+        subset = windows.fit_starts[chosen[evenly_spread(chosen.size, trim.max_fit_windows)]]
+        problem = WindowProblem(vehicle, data, subset, windows.length, EXTENSION_NAMES, settings)
+        # Every extension at once: the Jacobian dominates the cost, as in the structural fit, and with the
+        # initial-state directions held, a refit on the best half of a lift slope of 0.5 ran to a pitch damping
+        # at its bound, which fitted half the normal windows and dropped the other 45.
+        return window_rms(judged, fit(problem, starts=1, hold_projection=False).values)
+
+    chosen = np.arange(fitted)
+    rms = rms_of_fit_on(chosen)
+    for _ in range(trim.max_rounds):
+        best = np.sort(np.argsort(rms[:fitted], kind="stable")[:count])
+        if np.array_equal(best, chosen):
+            break
+        chosen = best
+        rms = rms_of_fit_on(chosen)
+    return rms
