@@ -33,6 +33,7 @@ from typing import Any, Mapping
 import numpy as np
 import pandas as pd
 import statsmodels.api as sm
+from scipy.linalg import qr
 from sklearn.metrics import roc_auc_score, roc_curve
 
 from pipeline.classify.events import EventSummary, event_summary
@@ -78,30 +79,35 @@ def cluster_groups(training: pd.DataFrame, block_s: float) -> tuple[np.ndarray, 
     return pd.factorize(label)[0], "fault episode or normal block"
 
 
-def independent_columns(training: pd.DataFrame, columns: tuple[str, ...]) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    """(the indicators kept, those left out): in order, an indicator is kept when it adds a direction to the
-    intercept and the indicators kept before it. One that is constant or a linear combination of the others in
-    these rows (e.g. a `diverged` flag that never fires in one mission) carries no information there and
-    makes the design singular."""
-    exog = design_matrix(training, columns).to_numpy(float)
-    scale = np.maximum(np.abs(exog).max(axis=0), 1e-300)
-    kept, rank = [0], 1
-    for j in range(1, exog.shape[1]):
-        trial = np.linalg.matrix_rank(exog[:, kept + [j]] / scale[kept + [j]])
-        if trial > rank:
-            kept.append(j)
-            rank = trial
-    used = tuple(columns[j - 1] for j in kept[1:])
+def independent_columns(exog: pd.DataFrame) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(the indicators kept, those left out) of a `design_matrix`: in order, an indicator is kept when it adds
+    a direction to the intercept and the indicators kept before it. One that is constant or a linear combination
+    of the others in these rows (e.g. a `diverged` flag that never fires in one mission) carries no information
+    there and makes the design singular.
+
+    One QR factorisation of the column-scaled design decides it (a rank test per column cost an SVD of every
+    row each): column j adds a direction when |R_jj|, its distance from the span of the columns before it,
+    exceeds the rank tolerance of `numpy.linalg.matrix_rank`, σ_max · max(rows, columns) · ε (σ_max = ‖R‖₂)."""
+    columns = tuple(exog.columns[1:])
+    scaled = exog.to_numpy(float)
+    scaled = scaled / np.maximum(np.abs(scaled).max(axis=0), 1e-300)
+    r = qr(scaled, mode="r")[0]
+    sigma = max(float(np.linalg.norm(r, 2)), 1e-300)
+    tolerance = sigma * max(scaled.shape) * np.finfo(float).eps
+    used = tuple(columns[j - 1] for j in range(1, scaled.shape[1]) if abs(r[j, j]) > tolerance)
     return used, tuple(c for c in columns if c not in used)
 
 
 def _logit(training: pd.DataFrame, columns: tuple[str, ...], settings: ClassifierSettings,
-           groups: np.ndarray | None) -> tuple[Any, tuple[str, ...]]:
-    """Fitted statsmodels Logit results and the warnings it raised (e.g. perfect separation)."""
+           groups: np.ndarray | None, start: Any = None) -> tuple[Any, tuple[str, ...]]:
+    """Fitted statsmodels Logit results and the warnings it raised (e.g. perfect separation). Newton's method
+    starts from the coefficients of ``start`` (fitted results on much the same rows: a fold from the full
+    fit) where it has them, else from zero."""
     y = training["fault"].to_numpy(float)
     if np.unique(y).size < 2:
         raise ClassifyError("logistic fit", f"{'fault' if y.any() else 'normal'} samples only: need both classes")
-    used, redundant = independent_columns(training, columns)
+    exog = design_matrix(training, columns)
+    used, redundant = independent_columns(exog)
     if not used:
         raise ClassifyError("logistic fit", f"singular design: every indicator of {list(columns)} is constant in the "
                                             "training rows")
@@ -110,8 +116,12 @@ def _logit(training: pd.DataFrame, columns: tuple[str, ...], settings: Classifie
         if redundant:
             warnings.warn(f"left out, constant or collinear in the training rows: {', '.join(redundant)}",
                           stacklevel=1)
-        model = sm.Logit(y, design_matrix(training, used))
+        # the rank is `independent_columns`' to check, once
+        model = sm.Logit(y, exog[["const", *used]], check_rank=False)
         kwargs: dict[str, Any] = {"disp": 0, "maxiter": int(settings.fit.max_iterations)}
+        if start is not None:
+            known = start.params
+            kwargs["start_params"] = np.array([float(known.get(name, 0.0)) for name in model.exog_names])
         if groups is not None:
             kwargs.update(cov_type="cluster", cov_kwds={"groups": groups})
         try:
@@ -284,17 +294,15 @@ def out_of_fold_scores(training: pd.DataFrame, indicator_set: str,
     scores = np.full(len(training), np.nan)
     thresholds = np.full(len(training), np.nan)
     y = training["fault"].to_numpy()
-    full = None
+    full, _ = _logit(training, columns, settings, None)
     in_sample = 0
     for g in np.unique(groups):
         held = groups == g
         train = training[~held]
         if np.unique(y[~held]).size < 2:
-            if full is None:
-                full, _ = _logit(training, columns, settings, None)
             model, train, in_sample = full, training, in_sample + 1
         else:
-            model, _ = _logit(train, columns, settings, None)
+            model, _ = _logit(train, columns, settings, None, start=full)
         scores[held] = fault_probability(model, training[held])
         thresholds[held] = in_sample_threshold(model, train, limit)
     return scores, scheme, int(np.unique(groups).size), in_sample, thresholds
