@@ -52,8 +52,10 @@ def test_the_model_based_classifiers_beat_the_empirical(second_plant_evaluated):
 
 
 @pytest.mark.xfail(strict=True, reason="issue 12 item 6 not met: on the second plant a loss of elevator lift is "
-                                       "barely seen (per-kind AUC 0.36 combined, 0.59 predicted), because the model "
-                                       "already misjudges this plant's elevator effectiveness in normal flight")
+                                       "barely seen (per-kind AUC 0.46 combined, 0.55 simulated; AUC 0.82 combined, "
+                                       "0.80 simulated), because the model already misjudges this plant's elevator "
+                                       "effectiveness in normal flight and calibration, which reads no label, "
+                                       "absorbs part of the loss")
 def test_simulated_or_combined_auc_reaches_the_required_095(second_plant_evaluated):
     classifiers = second_plant_evaluated["result"]["classifiers"]
     assert max(classifiers["simulated"]["auc"], classifiers["combined"]["auc"]) >= 0.95
