@@ -12,9 +12,10 @@ windows:
   max_abs_pitch_deg: 60.0
   heldout_every: 4         # every 4th usable window is held out of fitting and selection, for the gain (held-out
                            # windows are judged by the trimming, never fitted by it)
-  max_fit_s: 7200.0        # the fitted windows (evenly spread) cover at most this much flight [s], for speed: on
-                           # four 6 h benchmark missions 7200 instead of 14400 named the same causes, estimates
-                           # within 4 %, held-out RMSE within 0.004 deg, in 25-35 % less CPU
+  max_fit_s: 14400.0       # the fitted windows (evenly spread) cover at most this much flight [s], for speed. 7200
+                           # named the same causes on four 6 h first-plant missions (estimates within 4 %) in a
+                           # third less CPU, but on a 6 h second-plant mission (python -m pipeline.bench identify)
+                           # left the identified model at 4.28 deg held out instead of 1.36 deg
 
 trimming:                  # windows judged by their own residual, never by the fault catalogue (which only scores)
   coverage: 0.5            # every extension is fitted at once on all fitted windows, then on this fraction of them,
