@@ -29,7 +29,7 @@ from scipy.optimize import least_squares
 
 from pipeline.calibration_settings import CalibrationSettings
 from pipeline.errors import CalibrationError
-from pipeline.jit import kernel
+from pipeline.jit import kernel, on_one_blas_thread
 from pipeline.mission_data import THETA, MissionData, depth_rate_of, runs_of
 from pipeline.simulate import DEFAULT_FORCED_STATES, run_segments
 from pipeline.vehicle.config import VehicleConfig
@@ -329,6 +329,7 @@ def _starts(problem: WindowProblem, initial: np.ndarray, count: int) -> list[np.
     return starts
 
 
+@on_one_blas_thread
 def fit(problem: WindowProblem, initial: Sequence[float] | None = None, *, starts: int | None = None,
         max_nfev: int | None = None, xtol: float | None = None, hold_projection: bool = True) -> FitResult:
     """Bounded least squares over the problem's windows from a few starts strictly inside the bounds.

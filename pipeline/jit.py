@@ -5,8 +5,13 @@ removes a branch from every division in the equations of motion; ``inline="alway
 force-term functions into the integrator so that the coefficient struct is not copied on every call
 (about 1.5× faster, at the price of a longer first compilation, which ``cache=True`` keeps to once).
 """
+import functools
+from typing import Callable, TypeVar
+
 from numba import njit
 from threadpoolctl import threadpool_limits
+
+Result = TypeVar("Result")
 
 kernel = njit(cache=True, error_model="numpy", inline="always")
 
@@ -20,3 +25,14 @@ def one_blas_thread() -> threadpool_limits:
     missions run side by side (the backfill, the test workers) that spin is taken from the other mission.
     """
     return threadpool_limits(limits=1, user_api="blas")
+
+
+def on_one_blas_thread(function: Callable[..., Result]) -> Callable[..., Result]:
+    """``function`` run inside `one_blas_thread`: applied to the calibration's shared steps (`calibrate.fit`,
+    forward selection, structural identification), so that every caller gets it, not only the entry points
+    that remember to ask. Nested entries cost about 0.5 ms each and restore the outer limit on exit."""
+    @functools.wraps(function)
+    def on_one_thread(*args, **kwargs) -> Result:
+        with one_blas_thread():
+            return function(*args, **kwargs)
+    return on_one_thread

@@ -39,7 +39,6 @@ from pipeline.diagnose.adequacy import (
 from pipeline.diagnose.analysis import WindowResiduals, independence, window_residuals
 from pipeline.diagnose.selection import Cause, Selection, SelectionStep, estimates_at_bound, forward_selection, score_fit
 from pipeline.diagnose.structure import LogWindows, StructureIdentification, identify_structure
-from pipeline.jit import one_blas_thread
 from pipeline.mission_data import MissionData, mission_data
 from pipeline.structure_settings import StructureSettings, load_structure_settings
 from pipeline.vehicle.config import VehicleConfig
@@ -191,8 +190,7 @@ def prepare_log(tables: MissionTables, vehicle: VehicleConfig, settings: Calibra
     fault catalogue; ``excluded`` samples (`mission_data`) are ruled out beside. A log without a window of normal
     flight is a `CalibrationError`."""
     data = mission_data(tables, vehicle, settings, excluded=excluded)
-    with one_blas_thread():
-        return PreparedLog(data, trim_windows(vehicle, data, select_windows(data, settings), settings))
+    return PreparedLog(data, trim_windows(vehicle, data, select_windows(data, settings), settings))
 
 
 def structure_windows(prepared: PreparedLog, structure: StructureSettings) -> LogWindows:
@@ -220,12 +218,6 @@ def diagnose_prepared(prepared: Sequence[PreparedLog], vehicle: VehicleConfig, s
     must never be given together.
     """
     structure = structure if structure is not None else load_structure_settings()
-    with one_blas_thread():
-        return _diagnose_prepared(prepared, vehicle, settings, structure)
-
-
-def _diagnose_prepared(prepared: Sequence[PreparedLog], vehicle: VehicleConfig, settings: CalibrationSettings,
-                       structure: StructureSettings) -> list[Diagnosis]:
     first = [_screen(vehicle, p, settings, structure) or _calibrate(vehicle, p.data, p.windows, settings, structure)
              for p in prepared]
     failing = [i for i, c in enumerate(first) if c.failed and c.evidence is not None]

@@ -31,6 +31,7 @@ from scipy import optimize, stats
 from pipeline.calibrate import FitResult, WindowProblem, fit
 from pipeline.calibration_settings import CalibrationSettings
 from pipeline.mission_data import MissionData
+from pipeline.jit import on_one_blas_thread
 from pipeline.vehicle.config import VehicleConfig
 from pipeline.vehicle.extensions import EXTENSION_NAMES, NEUTRAL, SPECS, actual_elevator
 
@@ -234,6 +235,7 @@ def _parameter_correlation(jacobian: np.ndarray) -> np.ndarray:
     return cov / np.outer(sd, sd)
 
 
+@on_one_blas_thread
 def forward_selection(vehicle: VehicleConfig, data: MissionData, starts: np.ndarray, length: int,
                       settings: CalibrationSettings) -> Selection:
     """Greedy forward selection over the catalogue on the given windows (see the module docstring)."""
