@@ -189,8 +189,9 @@ def _run_segments(vc, physical, elevator, rudder, thrust, torque, mass_position,
             out[o, j] = x[j]
         for k in range(length[s] - 1):
             i = i0 + k
-            weight, buoy0 = weight_and_buoyancy(vc, buoyancy_offset, buoyancy_volume[i])
-            _, buoy1 = weight_and_buoyancy(vc, buoyancy_offset, buoyancy_volume[i + 1])
+            # Depth moves some 0.1 m a step: the buoyancy's depth term is taken at the step's start.
+            weight, buoy0 = weight_and_buoyancy(vc, buoyancy_offset, buoyancy_volume[i], x[8])
+            _, buoy1 = weight_and_buoyancy(vc, buoyancy_offset, buoyancy_volume[i + 1], x[8])
             buoyh = 0.5 * (buoy0 + buoy1)
             xg0 = center_of_gravity_x(vc, mass_position[i], cg_x_offset)
             xg1 = center_of_gravity_x(vc, mass_position[i + 1], cg_x_offset)

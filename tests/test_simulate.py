@@ -56,7 +56,7 @@ def trim_root(vehicle, elevator, mass_position, speed):
     """Steady pitch-plane flight solved directly: w and theta where w-dot = q-dot = 0 with u forced."""
     vc = vehicle.coefficients
     x_g = center_of_gravity_x(vc, mass_position, 0.0)
-    weight, buoyancy = weight_and_buoyancy(vc, 0.0, 0.0)
+    weight, buoyancy = weight_and_buoyancy(vc, 0.0, 0.0, 0.0)
     minv = np.linalg.inv(mass_matrix(vc, x_g))
     thrust = -vc.Xuu * speed * abs(speed)
 

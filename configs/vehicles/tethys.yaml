@@ -16,6 +16,7 @@ coefficients:
   # --- mass properties ------------------------------------------------------------------------------
   mass:     {value: 147.8671,      unit: kg,    source: "App. A: flooded vehicle mass"}
   volume:   {value: 0.144260585365854, unit: m3, source: "App. A: displaced volume, 1450 N buoyancy in 1025 kg/m3, bladder at default"}
+  volume_per_depth: {value: 0.0,    unit: m3/m,  source: "App. A: none (the reference models a rigid hull in water of one density)"}
   x_g_fixed: {value: 0.0,          unit: m,     source: "App. A: xg of the vehicle less the movable battery and drop weight"}
   y_g:      {value: 0.0,           unit: m,     source: "App. A: yg (commented alternative -0.000236)"}
   z_g:      {value: 0.006794,      unit: m,     source: "App. A / App. B: zg = 0.0067940"}

@@ -683,7 +683,6 @@ def _fly_kernel(vc, gains, noise, ct, elevator_terms, physical, depth_min, depth
     g = gains
     offset, half_play, shift = elevator_terms[0], 0.5 * elevator_terms[1], elevator_terms[2] / dt
     buoyancy_offset, cg_x_offset, damping_scale, lift_scale = physical[0], physical[1], physical[2], physical[3]
-    weight, buoyancy = weight_and_buoyancy(vc, buoyancy_offset, 0.0)  # the buoyancy engine stays at neutral
     history = np.empty(int(math.floor(shift)) + 2)
     matrix = np.empty((6, 6))
     work = np.empty((6, 6))
@@ -749,6 +748,8 @@ def _fly_kernel(vc, gains, noise, ct, elevator_terms, physical, depth_min, depth
                 mass, pitch_cmd, depth_cmd, elevator_cmd, mass_cmd, g.descend_mode if descending else g.ascend_mode,
                 speed_cmd, heading_cmd, x[8], x[0], x[2], x[4], x[10], contact))
 
+        # The buoyancy engine stays at neutral; the depth term is taken at the step's start, as in `simulate`.
+        weight, buoyancy = weight_and_buoyancy(vc, buoyancy_offset, 0.0, x[8])
         _closed_loop_rk4_step(vc, ct, x, stage, slopes, dt, elevator_actual, servo_r, thrust, torque, x_g,
                               weight, buoyancy, damping_scale, elevator_lift, lift_scale, moment, floor, inverse_mass)
         if not _all_finite(x):

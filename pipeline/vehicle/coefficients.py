@@ -12,6 +12,10 @@ x_g_fixed
 movable_mass, drop_weight_mass, drop_weight_x
     The battery on the moving tray [kg] and drop weight #1 [kg] at x [m]; together they set x_G
     (see `pipeline.vehicle.model.center_of_gravity_x`).
+volume_per_depth
+    Change of the displaced volume per metre of depth [m³/m]: the hull's compressibility (negative: the
+    hull shrinks) and, as an apparent value, the water's stratification over the log's depths (denser
+    water below acts as a volume that grows with depth); see `pipeline.vehicle.model.weight_and_buoyancy`.
 fin_offset
     Distance of every fin from the hull centreline [m] (App. A "zfin").
 fin_crossflow_drag, fin_min_drag, fin_oswald_efficiency
@@ -38,6 +42,7 @@ class VehicleCoefficients(NamedTuple):
     g: float
     mass: float
     volume: float
+    volume_per_depth: float
     x_g_fixed: float
     y_g: float
     z_g: float

@@ -55,16 +55,18 @@ def center_of_gravity_x(vc: VehicleCoefficients, mass_position: float, cg_x_offs
 
 @kernel
 def weight_and_buoyancy(vc: VehicleCoefficients, buoyancy_offset: float,
-                        buoyancy_volume: float) -> tuple[float, float]:
-    """Weight W and buoyancy B [N].
+                        buoyancy_volume: float, depth: float) -> tuple[float, float]:
+    """Weight W and buoyancy B [N] at ``depth`` [m, positive down].
 
-    W = m g; B = ρ g (V + ΔV_engine) + g · buoyancy_offset. ``buoyancy_offset`` [kg] is (B − W)/g
+    W = m g; B = ρ g (V + ΔV_engine + V_z · z) + g · buoyancy_offset. ``buoyancy_offset`` [kg] is (B − W)/g
     beyond the configured volume (positive = vehicle light); ``buoyancy_volume`` [m³] is the buoyancy
-    engine's displacement relative to its neutral setting. The reference fixes W = B; here they are
-    separate so that a light or heavy vehicle is a parameter.
+    engine's displacement relative to its neutral setting; V_z (``volume_per_depth``, 0 in App. A) is the
+    hull's compressibility or, as an apparent value, the stratification. The reference fixes W = B; here
+    they are separate so that a light or heavy vehicle is a parameter.
     """
     weight = vc.mass * vc.g
-    buoyancy = vc.rho * vc.g * (vc.volume + buoyancy_volume) + vc.g * buoyancy_offset
+    buoyancy = (vc.rho * vc.g * (vc.volume + buoyancy_volume + vc.volume_per_depth * depth)
+                + vc.g * buoyancy_offset)
     return weight, buoyancy
 
 

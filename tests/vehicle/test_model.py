@@ -31,12 +31,19 @@ def test_center_of_gravity_from_battery_as_the_reference(tethys):
 
 def test_weight_and_buoyancy_are_separate(tethys):
     vc = tethys.coefficients
-    w, b = weight_and_buoyancy(vc, 0.0, 0.0)
-    assert b == pytest.approx(w)
-    w2, b2 = weight_and_buoyancy(vc, -0.5, 0.0)
+    w, b = weight_and_buoyancy(vc, 0.0, 0.0, 50.0)
+    assert b == pytest.approx(w)  # App. A's rigid hull: no depth term
+    w2, b2 = weight_and_buoyancy(vc, -0.5, 0.0, 50.0)
     assert w2 == w and b2 - w == pytest.approx(-0.5 * vc.g)
-    _, b3 = weight_and_buoyancy(vc, 0.0, 1e-4)
+    _, b3 = weight_and_buoyancy(vc, 0.0, 1e-4, 50.0)
     assert b3 - b == pytest.approx(vc.rho * vc.g * 1e-4)
+
+
+def test_buoyancy_grows_with_depth_by_the_volume_per_depth(tethys):
+    vc = tethys.coefficients._replace(volume_per_depth=-2e-6)  # a hull that shrinks 2 cc per metre
+    _, surface = weight_and_buoyancy(vc, 0.0, 0.0, 0.0)
+    _, deep = weight_and_buoyancy(vc, 0.0, 0.0, 100.0)
+    assert deep - surface == pytest.approx(vc.rho * vc.g * -2e-4)
 
 
 def test_hydrostatics_heavy_vehicle_pushes_down_and_roll_uses_phi():
@@ -82,7 +89,7 @@ def test_lift_slope_scale_scales_lift(tethys):
 
 def test_forces_vanish_at_rest(tethys):
     vc = tethys.coefficients
-    w, b = weight_and_buoyancy(vc, 0.0, 0.0)
+    w, b = weight_and_buoyancy(vc, 0.0, 0.0, 0.0)
     tau = generalized_forces(vc, np.zeros(12), 0.0, 0.0, 0.0, 0.0, 0.0, w, b, 1.0, 1.0)
     assert np.allclose(tau, 0.0, atol=1e-9)  # W - B is zero to round-off only
 
