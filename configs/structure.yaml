@@ -63,6 +63,16 @@ coefficients:
     bounds: [-0.02, 0.02]
     step: 0.00005
     source: "trim ballasting: 0.9 mm of x_G moves trim pitch 7.5 deg (notes), so 2 mm (17 deg) is more than any trimmed vehicle shows"
+  volume_per_depth:
+    prior_sd: 5.0e-6
+    bounds: [-4.0e-5, 4.0e-5]
+    step: 2.0e-7
+    source: "hull compressibility (a sea-water-matched hull, 6e-7 m3/m at 0.144 m3) plus, as an apparent value, stratification: a pycnocline of 0.05 kg/m3 per metre acts as 7e-6 m3/m, so sd 5e-6"
+  movable_mass:
+    prior_sd: 8.0
+    bounds: [5.0, 60.0]
+    step: 0.2
+    source: "App. B: 26 kg of battery on the moving tray; other battery sections carry more or fewer cells, so tens of percent (sd 8 kg)"
   drop_weight_mass:
     prior_sd: 1.0
     bounds: [0.0, 5.0]
@@ -89,7 +99,14 @@ effect_prior_sd:          # in each extension's unit (pipeline/vehicle/extension
 fit:                        # the joint MAP fit (pipeline/diagnose/structure.py)
   max_windows_per_log: 40   # fitted windows per log in the structural fit, evenly spread (40 min of 60 s
                             # windows; the catalogue afterwards fits on all of them)
-  max_nfev: 40              # evaluations of the joint fit (least_squares max_nfev)
+  max_nfev: 40              # evaluations of the joint fit (least_squares max_nfev), per start
+  max_restarts: 4           # the fit starts again from where it stopped while that lowers the cost by more than
+  restart_gain: 0.01        # this fraction: from a model 20 deg off, least_squares stops on ftol with the trust
+                            # region collapsed (a second-plant mission with every disturbance: cost 1.5e7 after
+                            # 17 evaluations, then 9.8e4 and 4.7e4 from restarts at the same point)
+  split_windows: [3]        # a further start from a fit on every window cut in three (20 s multiple-shooting
+                            # segments): from the file's model the full windows' cost has local minima (second-plant
+                            # missions: 3.4e5 direct against 8.8e4 from this start, 1.6e7 against 3.5e4)
   xtol: 1.0e-8              # its step tolerance relative to |x|: coefficients of order 1e3 (Z_ww) sit beside
                             # x_G of order 1e-3 m, so the catalogue's coarser fit.xtol would stop x_G early
 

@@ -39,12 +39,18 @@ class StructureFitSettings:
 
     ``max_windows_per_log``: at most this many of a log's fitted windows, evenly spread, enter the
     structural fit (the catalogue afterwards uses them all); ``max_nfev``: evaluations of the joint fit;
-    ``xtol``: its step tolerance relative to the size of the parameter vector.
+    ``xtol``: its step tolerance relative to the size of the parameter vector; ``max_restarts``: the fit
+    starts again from where it stopped, at most this many times, while a restart lowers the cost by more than
+    the fraction ``restart_gain``; ``split_windows``: further starts, each from a fit on the windows cut into
+    this many pieces (`pipeline.diagnose.structure.identify_structure`).
     """
 
     max_windows_per_log: int
     max_nfev: int
     xtol: float
+    max_restarts: int
+    restart_gain: float
+    split_windows: tuple[int, ...]
 
 
 @dataclass(frozen=True)
@@ -150,6 +156,9 @@ def load_structure_settings(path: str | Path | None = None) -> StructureSettings
     fit = typed_section(data, "fit", StructureFitSettings, path)
     _positive(path, "fit.max_windows_per_log", fit.max_windows_per_log)
     _positive(path, "fit.max_nfev", fit.max_nfev)
+    _positive(path, "fit.restart_gain", fit.restart_gain)
+    if any(pieces < 2 for pieces in fit.split_windows):
+        raise ConfigError(path, f"fit.split_windows: {list(fit.split_windows)}: every entry cuts a window in 2 or more")
     adequacy = typed_section(data, "adequacy", AdequacySettings, path)
     _positive(path, "adequacy.ljung_box_lags", adequacy.ljung_box_lags)
     _positive(path, "adequacy.screen_starts", adequacy.screen_starts)

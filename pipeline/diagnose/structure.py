@@ -42,7 +42,8 @@ from pipeline.calibrate import FitResult, FreeCoefficient, WindowProblem, fit
 from pipeline.calibration_settings import CalibrationSettings
 from pipeline.diagnose.selection import estimates_at_bound, jackknife_interval, lowo_steps
 from pipeline.mission_data import MissionData
-from pipeline.structure_settings import StructureSettings
+from pipeline.jit import on_one_blas_thread
+from pipeline.structure_settings import StructureFitSettings, StructureSettings
 from pipeline.vehicle.config import VehicleConfig
 from pipeline.vehicle.extensions import EXTENSION_NAMES
 
@@ -182,13 +183,51 @@ def _short(name: str) -> str:
     return name.rsplit(":", 1)[-1]
 
 
+def _fit_with_restarts(problem: JointProblem, start: np.ndarray, settings: StructureFitSettings) -> FitResult:
+    """The MAP fit from ``start``, started again from where it stops while that lowers the cost by more than
+    ``restart_gain``: far from the minimum least_squares' trust region collapses and it stops early."""
+    # Many parameters, far from the start: the Jacobian dominates, and held directions would cost a second pass.
+    def once(x: np.ndarray) -> FitResult:
+        return fit(problem, x, starts=1, max_nfev=settings.max_nfev, xtol=settings.xtol, hold_projection=False)
+    result = once(start)
+    for _ in range(settings.max_restarts):
+        again = once(result.values)
+        gained = again.cost < (1.0 - settings.restart_gain) * result.cost
+        if again.cost < result.cost:
+            result = FitResult(again.names, again.values, again.cost, result.nfev + again.nfev, again.success)
+        if not gained:
+            break
+    return result
+
+
+def _split(log: LogWindows, pieces: int) -> LogWindows:
+    """Every window of ``log`` cut into ``pieces`` consecutive shorter ones."""
+    length = log.length // pieces
+    return LogWindows(log.data, np.sort(np.concatenate([log.starts + k * length for k in range(pieces)])), length)
+
+
+@on_one_blas_thread
 def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], settings: CalibrationSettings,
                        structure: StructureSettings) -> StructureIdentification:
-    """MAP fit of the structural coefficients shared by ``logs`` (see the module docstring)."""
+    """MAP fit of the structural coefficients shared by ``logs`` (see the module docstring).
+
+    From the vehicle file's values, the full windows' cost has local minima: a simulation that starts far
+    from the data strays from it over a window, and the fit can settle where strayed windows stop pulling.
+    So the fit runs from there and also from a fit on the same windows cut into ``fit.split_windows`` pieces
+    each (shorter multiple-shooting segments stay near the data), and keeps the lower MAP cost on the full
+    windows. On second-plant missions the split start ended at cost 8.8e4 against 3.4e5, and 3.5e4 against
+    1.6e7; where the direct one was lower (4.7e4 against 5.8e4) it is kept.
+    """
     problem = JointProblem(vehicle, logs, settings, structure)
-    # Many parameters, far from the start: the Jacobian dominates, and held directions would cost a second pass.
-    result = fit(problem, problem.neutral, starts=1, max_nfev=structure.fit.max_nfev,
-                 xtol=structure.fit.xtol, hold_projection=False)
+    result = _fit_with_restarts(problem, problem.neutral, structure.fit)
+    burn_in = max(int(round(settings.windows.burn_in_s / log.data.controls.dt)) for log in logs)
+    for pieces in structure.fit.split_windows:
+        if min(log.length for log in logs) // pieces < 2 * burn_in:  # too little of each piece would be scored
+            continue
+        split = JointProblem(vehicle, [_split(log, pieces) for log in logs], settings, structure)
+        candidate = _fit_with_restarts(problem, _fit_with_restarts(split, split.neutral, structure.fit).values,
+                                       structure.fit)
+        result = candidate if candidate.cost < result.cost else result
     residual, jacobian = problem.residual_and_jacobian(result.values)
     laplace_sd, correlation, singular, vt = _laplace_sd(jacobian, problem.data_rows, problem.prior_sd)
     steps = lowo_steps(jacobian, residual, problem.rows, result.values, problem.lower, problem.upper)

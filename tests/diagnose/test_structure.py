@@ -74,6 +74,16 @@ def test_a_typo_in_the_adequacy_thresholds_is_one_line(tmp_path):
     assert "\n" not in str(info.value)
 
 
+def test_a_split_that_does_not_cut_the_windows_is_one_line(tmp_path):
+    path = tmp_path / "structure.yaml"
+    text = default_structure_path().read_text()
+    assert "split_windows: [3]" in text
+    path.write_text(text.replace("split_windows: [3]", "split_windows: [3, 1]"))
+    with pytest.raises(ConfigError, match=r"structure\.yaml: fit\.split_windows: \[3, 1\]: every entry cuts") as info:
+        load_structure_settings(path)
+    assert "\n" not in str(info.value)
+
+
 def test_effect_prior_spreads_are_held_in_si():
     settings = load_structure_settings()
     assert settings.effect_prior_sd["elevator_offset"] == pytest.approx(math.radians(2.0))

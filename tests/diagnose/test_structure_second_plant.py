@@ -1,0 +1,62 @@
+"""Structural identification on the second plant (`pipeline.synth.second_plant`), which calibration never reads.
+
+A two-hour mission in still water of one density (the plant's current, internal waves, pitch-sensor bias
+and density step off), from the default tethys.yaml. The plant carries 31.7 kg of battery on its tray where
+tethys.yaml says 26 kg, has no added-mass Coriolis terms and a rigid hull. The truth is read here from the
+plant file; the diagnosis sees only the log. (In the plant's pycnocline the identification is not yet
+dependable: see `python -m pipeline.bench seeds` and the README.)
+"""
+import json
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from pipeline.cli import main
+from pipeline.synth.second_plant import default_plant_path, load_plant_config
+from pipeline.synth.second_plant_mission import synthesise_second_plant_mission
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from hidden import BASE_SEED  # noqa: E402
+
+
+def still_water_plant(folder: Path) -> Path:
+    """The shipped plant with its current, internal waves and pitch-sensor bias off and one density."""
+    plant = yaml.safe_load(default_plant_path().read_text())
+    disturbances, coefficients = plant["disturbances"], plant["coefficients"]
+    disturbances["internal_wave_amplitudes"]["value"] = [0.0] * len(disturbances["internal_wave_amplitudes"]["value"])
+    disturbances["current_speed_range"]["value"] = [0.0, 0.0]
+    disturbances["pitch_bias_range"]["value"] = [0.0, 0.0]
+    middle = 0.5 * (coefficients["density_top"]["value"] + coefficients["density_bottom"]["value"])
+    coefficients["density_top"]["value"] = coefficients["density_bottom"]["value"] = middle
+    path = folder / "still_water.yaml"
+    path.write_text(yaml.safe_dump(plant, sort_keys=False))
+    return path
+
+
+@pytest.fixture(scope="module")
+def identified(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("plant")
+    plant = still_water_plant(folder)
+    seed = BASE_SEED + 500
+    mission = synthesise_second_plant_mission(folder / "archive", duration_s=7200.0, seed=seed, plant_file=plant)
+    out = folder / "diagnosis.json"
+    assert main(["diagnose", str(mission.log_path), "--json", str(out)]) == 0
+    (result,) = json.loads(out.read_text())
+    return load_plant_config(plant), result, {entry["name"]: entry for entry in result["structure"]}, f"seed {seed}"
+
+
+def test_the_battery_mass_on_the_tray_is_identified(identified):
+    plant, result, structure, context = identified
+    movable = structure["movable_mass"]
+    assert result["adequacy"]["failed_before_structure"] and movable["prior"]["centre"] == 26.0, context
+    assert movable["estimate"] == pytest.approx(plant.coefficients.battery_mass, rel=0.04), context
+
+
+def test_a_rigid_hull_in_water_of_one_density_gets_no_depth_term(identified):
+    _, result, structure, context = identified
+    volume_per_depth = structure["volume_per_depth"]
+    prior_sd = volume_per_depth["prior"]["sd"]
+    assert abs(volume_per_depth["estimate"]) < 0.2 * prior_sd and volume_per_depth["unit"] == "m3/m", context
+    assert result["heldout"]["pitch_rmse_deg_after"] < 0.05 * result["heldout"]["pitch_rmse_deg_before"], context
