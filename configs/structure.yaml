@@ -100,10 +100,12 @@ fit:                        # the joint MAP fit (pipeline/diagnose/structure.py)
   max_windows_per_log: 40   # fitted windows per log in the structural fit, evenly spread (40 min of 60 s
                             # windows; the catalogue afterwards fits on all of them)
   max_nfev: 40              # evaluations of the joint fit (least_squares max_nfev), per start
-  max_restarts: 4           # the fit starts again from where it stopped while that lowers the cost by more than
-  restart_gain: 0.01        # this fraction: from a model 20 deg off, least_squares stops on ftol with the trust
-                            # region collapsed (a second-plant mission with every disturbance: cost 1.5e7 after
-                            # 17 evaluations, then 9.8e4 and 4.7e4 from restarts at the same point)
+  max_restarts: 4           # the fit starts again from where it stopped; a restart is kept where it lowers the
+  restart_gain: 0.1         # cost by more than this fraction. From a model 20 deg off, least_squares stops on ftol
+                            # with the trust region collapsed (a second-plant mission with every disturbance: cost
+                            # 1.5e7 after 17 evaluations, then 9.8e4 and 4.7e4 from restarts at the same point);
+                            # near the minimum a restart wanders along what the data do not determine (the Gazebo
+                            # CSVs: 6155 -> 5904 -> 5778, held-out pitch 0.24 -> 0.49 deg), so small gains are refused
   split_windows: [3]        # a further start from a fit on every window cut in three (20 s multiple-shooting
                             # segments): from the file's model the full windows' cost has local minima (second-plant
                             # missions: 3.4e5 direct against 8.8e4 from this start, 1.6e7 against 3.5e4)

@@ -40,8 +40,8 @@ class StructureFitSettings:
     ``max_windows_per_log``: at most this many of a log's fitted windows, evenly spread, enter the
     structural fit (the catalogue afterwards uses them all); ``max_nfev``: evaluations of the joint fit;
     ``xtol``: its step tolerance relative to the size of the parameter vector; ``max_restarts``: the fit
-    starts again from where it stopped, at most this many times, while a restart lowers the cost by more than
-    the fraction ``restart_gain``; ``split_windows``: further starts, each from a fit on the windows cut into
+    starts again from where it stopped, at most this many times, each restart kept only where it lowers the cost
+    by more than the fraction ``restart_gain``; ``split_windows``: further starts, each from a fit on the windows cut into
     this many pieces (`pipeline.diagnose.structure.identify_structure`).
     """
 

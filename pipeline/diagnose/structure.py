@@ -184,19 +184,19 @@ def _short(name: str) -> str:
 
 
 def _fit_with_restarts(problem: JointProblem, start: np.ndarray, settings: StructureFitSettings) -> FitResult:
-    """The MAP fit from ``start``, started again from where it stops while that lowers the cost by more than
-    ``restart_gain``: far from the minimum least_squares' trust region collapses and it stops early."""
+    """The MAP fit from ``start``, started again from where it stops; a restart replaces it only where it lowers
+    the cost by more than ``restart_gain``. Far from the minimum least_squares' trust region collapses and it
+    stops early, and a restart gains by factors; near it, a restart only wanders along the directions the data
+    do not determine."""
     # Many parameters, far from the start: the Jacobian dominates, and held directions would cost a second pass.
     def once(x: np.ndarray) -> FitResult:
         return fit(problem, x, starts=1, max_nfev=settings.max_nfev, xtol=settings.xtol, hold_projection=False)
     result = once(start)
     for _ in range(settings.max_restarts):
         again = once(result.values)
-        gained = again.cost < (1.0 - settings.restart_gain) * result.cost
-        if again.cost < result.cost:
-            result = FitResult(again.names, again.values, again.cost, result.nfev + again.nfev, again.success)
-        if not gained:
+        if again.cost >= (1.0 - settings.restart_gain) * result.cost:
             break
+        result = FitResult(again.names, again.values, again.cost, result.nfev + again.nfev, again.success)
     return result
 
 
