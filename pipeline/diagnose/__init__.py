@@ -72,6 +72,7 @@ class Diagnosis:
     at_bound: tuple[Cause, ...] = ()
     structure: StructureIdentification | None = None
     correlations: Mapping[str, float] = field(default_factory=dict)
+    confounded: tuple[tuple[Cause, tuple[str, ...]], ...] = ()
 
     def calibration(self, *, code_version: str) -> Calibration:
         """The mission's calibrated model: every extension's value, the named causes' intervals and, when the
@@ -109,6 +110,7 @@ class Diagnosis:
                                           if structure else None),
             "causes": [c.as_json() for c in self.causes],
             "at_bound": [c.as_json() for c in self.at_bound],
+            "confounded_with_structure": [{**c.as_json(), "class": list(members)} for c, members in self.confounded],
             "equivalence_classes": [list(members) for members in self.equivalence_classes],
             "parameters": self.extensions.in_units(),
             "heldout": heldout,
@@ -240,9 +242,30 @@ def diagnose_prepared(prepared: Sequence[PreparedLog], vehicle: VehicleConfig, s
     return out
 
 
+def confounded_with_structure(causes: Sequence[Cause], structure: StructureIdentification | None,
+                              mission: str) -> tuple[tuple[Cause, ...], tuple[tuple[Cause, tuple[str, ...]], ...]]:
+    """The causes this mission's data tell apart from the identified structure, and those they do not.
+
+    A catalogue effect whose per-log value falls in one equivalence class with a structural coefficient
+    identified from the same logs (a lift-slope scale with the fin lift slope, a pitch-damping scale with
+    M_qq, an x_G offset with x_G, a buoyancy offset with ρ) is split between the two by their priors alone:
+    it is reported with its class, never as a cause."""
+    if structure is None:
+        return tuple(causes), ()
+    kept, confounded = [], []
+    for cause in causes:
+        members = next((c for c in structure.equivalence_classes if f"{mission}:{cause.name}" in c), None)
+        if members is None:
+            kept.append(cause)
+        else:
+            confounded.append((cause, members))
+    return tuple(kept), tuple(confounded)
+
+
 def _diagnosis(base: VehicleConfig, data: MissionData, windows: WindowSelection, settings: CalibrationSettings,
                final: _Calibrated, adequacy: Adequacy, structure: StructureIdentification | None) -> Diagnosis:
     selection = final.selection
+    causes, confounded = confounded_with_structure(selection.causes, structure, data.mission)
     # Residuals are evaluated with every extension as a named input, so both models share one problem.
     every = np.sort(np.concatenate([windows.fit_starts, windows.heldout_starts]))
     baseline_problem = WindowProblem(base, data, every, windows.length, EXTENSION_NAMES, settings)
@@ -254,7 +277,7 @@ def _diagnosis(base: VehicleConfig, data: MissionData, windows: WindowSelection,
         mission=data.mission, vehicle=final.vehicle, fit_windows=int(windows.fit_starts.size),
         heldout_windows=int(windows.heldout_starts.size), rejected=windows.rejected,
         baseline_residuals=window_residuals(baseline_problem, _values(baseline_problem, NEUTRAL)),
-        causes=selection.causes, steps=selection.steps, equivalence_classes=selection.equivalence_classes,
+        causes=causes, confounded=confounded, steps=selection.steps, equivalence_classes=selection.equivalence_classes,
         separating_advice=selection.separating_advice, extensions=selection.final.fit.extensions(),
         heldout_before=before, heldout_after=final.heldout, adequacy=adequacy, base_vehicle=base,
         at_bound=selection.at_bound, structure=structure, correlations=selection.correlations,

@@ -114,6 +114,9 @@ def markdown(diagnosis: "Diagnosis", figures: dict[str, str]) -> str:
                          f"{c['ci95'][1]:.4g}]{flag} | {c['cv_gain_pitch_rmse_deg']:.3f} |")
     else:
         lines.append("Nothing beyond noise: no extension reduces the cross-validated error consistently.")
+    for c in d["confounded_with_structure"]:
+        lines.append(f"- `{c['name']}` ({c['estimate']:.4g} {c['unit']}) was selected, but this log does not tell it "
+                     f"apart from the structure identified from it ({' ~ '.join(c['class'])}): not a cause.")
     for c in d["at_bound"]:
         lines.append(f"- `{c['name']}` was selected but sits at its bound ({c['estimate']:.4g} {c['unit']}): "
                      "evidence that the catalogue cannot explain the data, not a cause.")

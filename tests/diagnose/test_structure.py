@@ -4,9 +4,14 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from pipeline.calibrate import FitResult
 from pipeline.calibration import Calibration
+from pipeline.diagnose import confounded_with_structure
+from pipeline.diagnose.selection import Cause
+from pipeline.diagnose.structure import StructureIdentification
 from pipeline.cli import main
 from pipeline.structure_settings import default_structure_path, load_structure_settings
 from pipeline.errors import ConfigError
@@ -44,6 +49,20 @@ def test_munk_moment_is_identified_far_below_the_default(gazebo, tethys):
         assert not any("Muw" in c for c in classes)  # determined on its own, not only as a combination
         assert muw["ci95"][1] < 0.25 * default and muw["prior"]["centre"] == default
         assert {"name", "estimate", "unit", "ci95", "prior"} <= set(muw)
+
+
+def test_an_effect_the_log_cannot_tell_from_the_structure_is_not_a_cause(tethys):
+    def cause(name):
+        return Cause(name, 0.1, (0.05, 0.15), 0.2, 5.0)
+    identification = StructureIdentification(
+        logs=("m1", "m2"), estimates=(), effects={}, singular_values=(), determined=(),
+        equivalence_classes=(("fin_lift_slope", "m1:lift_slope_scale", "m2:lift_slope_scale"), ("x_g_fixed", "m2:cg_x_offset")),
+        separating_advice={}, vehicle=tethys, fit=FitResult((), np.zeros(0), 0.0, 0, True))
+    named = [cause("lift_slope_scale"), cause("cg_x_offset"), cause("elevator_offset")]
+    kept, confounded = confounded_with_structure(named, identification, "m1")
+    assert [c.name for c in kept] == ["cg_x_offset", "elevator_offset"]  # m1's x_G offset is in no class
+    assert [(c.name, members) for c, members in confounded] == [("lift_slope_scale", identification.equivalence_classes[0])]
+    assert confounded_with_structure(named, None, "m1") == (tuple(named), ())
 
 
 def test_identified_vehicle_file_reads_back_with_its_sources(gazebo, tethys):
