@@ -1,4 +1,4 @@
-"""Benchmarks: ``python -m pipeline.bench simulate|ingest|diagnose|identify``.
+"""Benchmarks: ``python -m pipeline.bench simulate|ingest|diagnose|identify|seeds``.
 
 Prints figures and ratios measured in one run; the last line is one JSON object so that runs can be
 compared. Timings are wall-clock on whatever core the process gets; nothing here is a pass/fail test.
@@ -242,16 +242,73 @@ def bench_identify(hours: float = 6.0, seed: int = 2026) -> dict[str, Any]:
             "verdict": d["adequacy"]["verdict"], "target_s": 60, "met_cpu": bool(ours_cpu < 60)}
 
 
+def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027) -> dict[str, Any]:
+    """Issue 11's criteria on second-plant missions, from the default tethys.yaml: ``count`` missions with one
+    catalogue effect hidden (kind uniform over the catalogue, size from ``configs/synth.yaml``'s prior), the
+    effect named within 25 %; ``count`` with none, no catalogue cause named; every one's held-out pitch RMSE
+    against 1.5 times its noise floor. The truth stays here: the diagnosis sees the tables only."""
+    from pipeline.archive import identify_log, log_entry
+    from pipeline.calibration_settings import load_calibration_settings
+    from pipeline.diagnose import diagnose_missions
+    from pipeline.runner import mission_vehicle, tabulate
+    from pipeline.synth import EffectsRequest, load_synth_settings
+    from pipeline.synth.second_plant import load_plant_config
+    from pipeline.synth.second_plant_mission import synthesise_plant_mission
+    from pipeline.vehicle.extensions import CATALOGUE
+
+    settings, synth, plant = load_calibration_settings(), load_synth_settings(), load_plant_config()
+    rng = np.random.default_rng(seed)
+    named = in_class = quiet = near_floor = 0
+    start = time.perf_counter()
+    for index in range(2 * count):
+        kind = str(rng.choice([spec.name for spec in CATALOGUE])) if index < count else None
+        request = EffectsRequest(drawn=frozenset({kind})) if kind else EffectsRequest()
+        with tempfile.TemporaryDirectory() as tmp:
+            mission = synthesise_plant_mission(plant, tmp, np.random.default_rng(int(rng.integers(2**32))),
+                                               start_s=1.7e9, duration_s=hours * 3600.0, settings=synth,
+                                               hidden_effects=request)
+            log = identify_log(log_entry(str(mission.log_path)))
+            vehicle = mission_vehicle(log.vehicle)
+            tables = tabulate(log, vehicle)
+        (diagnosis,) = diagnose_missions([tables], vehicle, settings)
+        d = diagnosis.as_json()
+        causes = {c["name"]: c["estimate"] for c in d["causes"]}
+        confounded = ", ".join(f"{c['name']} {c['estimate']:.3g} ~ {' ~ '.join(c['class'])}"
+                               for c in d["confounded_with_structure"])
+        truth = mission.extensions.in_units().get(kind) if kind else None
+        twins = {c["name"] for c in d["confounded_with_structure"]}
+        if kind:
+            hit = kind in causes and abs(causes[kind] - truth) <= 0.25 * abs(truth)
+            named += hit
+            in_class += kind in twins
+        else:
+            hit = not causes
+            quiet += hit
+        ratio = d["adequacy"]["evidence"]["rmse_to_noise"]
+        near_floor += ratio <= 1.5
+        hidden = f"{kind} {truth:.3g}" if kind else "nothing"
+        print(f"hidden {hidden}: named {', '.join(f'{n} {v:.3g}' for n, v in causes.items()) or 'nothing'} "
+              f"({'right' if hit else 'wrong'}){f'; not told apart from the structure: {confounded}' if confounded else ''}; verdict {d['adequacy']['verdict']}; held-out RMSE "
+              f"{d['heldout'].get('pitch_rmse_deg_after', math.nan):.3f} deg, {ratio:.1f}x the noise floor", flush=True)
+    print(f"{hours:g} h second-plant missions: effect named within 25 % on {named}/{count} (issue 11: >= 8; reported "
+          f"as not told apart from the structure on {in_class}), no cause on {quiet}/{count} without one (>= 9), held-out "
+          f"RMSE within 1.5x the noise floor on {near_floor}/{2 * count}")
+    return {"hours": hours, "seed": seed, "named_within_25pct": named, "effect_in_a_structure_class": in_class,
+            "no_cause_without_effect": quiet,
+            "rmse_within_1p5_noise": near_floor, "missions": 2 * count, "seconds": round(time.perf_counter() - start, 1)}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m pipeline.bench")
-    parser.add_argument("which", choices=["simulate", "ingest", "diagnose", "identify", "_plain", "_synth", "_synth2", "_ingest",
+    parser.add_argument("which", choices=["simulate", "ingest", "diagnose", "identify", "seeds", "_plain", "_synth", "_synth2", "_ingest",
                                           "_read"])
     parser.add_argument("args", nargs="*")
     args = parser.parse_args(argv)
     internal = {"_plain": lambda a: _partial_run_seconds(float(a[0])), "_synth": lambda a: _synthesise(float(a[0]), a[1], a[2]),
                 "_synth2": lambda a: _synthesise_second_plant(float(a[0]), a[1], a[2]),
                 "_ingest": lambda a: _ingest(a[0], a[1]), "_read": lambda a: _read_only(a[0])}
-    public = {"simulate": bench_simulate, "ingest": bench_ingest, "diagnose": bench_diagnose, "identify": bench_identify}
+    public = {"simulate": bench_simulate, "ingest": bench_ingest, "diagnose": bench_diagnose, "identify": bench_identify,
+              "seeds": bench_seeds}
     result = internal[args.which](args.args) if args.which in internal else public[args.which]()
     print(json.dumps(result))
     return 0
