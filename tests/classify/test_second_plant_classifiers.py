@@ -52,10 +52,10 @@ def test_the_model_based_classifiers_beat_the_empirical(second_plant_evaluated):
 
 
 @pytest.mark.xfail(strict=True, reason="issue 12 item 6 not met: on the second plant a loss of elevator lift is "
-                                       "barely seen (per-kind AUC 0.46 combined, 0.55 simulated; AUC 0.82 combined, "
-                                       "0.80 simulated), because the model already misjudges this plant's elevator "
-                                       "effectiveness in normal flight and calibration, which reads no label, "
-                                       "absorbs part of the loss")
+                                       "barely seen (per-kind AUC 0.61 combined, 0.65 simulated; AUC 0.87 combined, "
+                                       "0.86 simulated, with the structure identified per mission), because "
+                                       "calibration, which reads no label, absorbs part of the loss into the lift "
+                                       "slope it identifies")
 def test_simulated_or_combined_auc_reaches_the_required_095(second_plant_evaluated):
     classifiers = second_plant_evaluated["result"]["classifiers"]
     assert max(classifiers["simulated"]["auc"], classifiers["combined"]["auc"]) >= 0.95
@@ -71,8 +71,8 @@ def _detected_in_fold(evaluated) -> dict[str, dict[str, int]]:
 
 def test_every_kind_but_lift_loss_is_detected_at_an_in_fold_operating_point(second_plant_evaluated):
     detected = _detected_in_fold(second_plant_evaluated)
-    # By some classifier at its own in-fold operating point, as issue 12 asks; since calibration reads no
-    # label, the combined one's threshold no longer catches a collision there (the simulated and predicted do).
+    # By some classifier at its own in-fold operating point, as issue 12 asks (the combined one caught no
+    # collision there before the structure was identified per mission; now 7 of 8).
     for kind in ("elevator_stuck", "battery_stuck", "collision"):
         assert max(detected[kind].values()) >= 1, kind
     for kind in ("elevator_stuck", "battery_stuck"):
