@@ -229,11 +229,21 @@ def diagnose_prepared(prepared: Sequence[PreparedLog], vehicle: VehicleConfig, s
                                             settings, structure)
         second = {i: _calibrate(identification.vehicle, prepared[i].data, prepared[i].windows, settings, structure,
                                 identification) for i in failing}
+    # An identified structure that does worse than the file's model on the windows neither fit saw is not kept.
+    worse = {i: (c.heldout.pitch_rmse_deg, first[i].heldout.pitch_rmse_deg) for i, c in second.items()
+             if c.heldout.pitch_rmse_deg > first[i].heldout.pitch_rmse_deg}
+    for i in worse:
+        del second[i]
+        if first[i].selection is None:  # a screen: the file's model has yet to be calibrated by selection
+            first[i] = _calibrate(vehicle, prepared[i].data, prepared[i].windows, settings, structure)
     out = []
     for i, p in enumerate(prepared):
         before, after = first[i], second.get(i)
         if after is None:
-            adequacy = Adequacy(INADEQUATE if before.failed else ADEQUATE, before.evidence, before.failed)
+            failed = before.failed + ((f"the structure identified from these logs did worse on held-out windows "
+                                       f"({worse[i][0]:.3g} deg against {worse[i][1]:.3g} deg with the vehicle "
+                                       "file's model): not used",) if i in worse else ())
+            adequacy = Adequacy(INADEQUATE if failed else ADEQUATE, before.evidence, failed)
         else:
             adequacy = Adequacy(INADEQUATE if after.failed else STRUCTURE_IDENTIFIED, after.evidence, after.failed,
                                 before.evidence, before.failed, before.basis)

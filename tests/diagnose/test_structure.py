@@ -2,6 +2,8 @@
 MBARI's LRAUV application (tests/data/lrauv-app-csv, osrf/lrauv), from the default tethys.yaml with no edits."""
 import json
 import math
+import re
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -9,11 +11,14 @@ import pytest
 
 from pipeline.calibrate import FitResult
 from pipeline.calibration import Calibration
-from pipeline.diagnose import confounded_with_structure
+from pipeline.archive import identify_log, log_entry
+from pipeline.calibration_settings import load_calibration_settings
+from pipeline.diagnose import confounded_with_structure, diagnose_missions
 from pipeline.diagnose.selection import Cause
 from pipeline.diagnose.structure import StructureIdentification
 from pipeline.cli import main
-from pipeline.structure_settings import default_structure_path, load_structure_settings
+from pipeline.runner import tabulate
+from pipeline.structure_settings import CoefficientPrior, default_structure_path, load_structure_settings
 from pipeline.errors import ConfigError
 from pipeline.vehicle.config import load_vehicle_config
 
@@ -75,6 +80,22 @@ def test_identified_vehicle_file_reads_back_with_its_sources(gazebo, tethys):
     markdown = (report / f"{results[0]['mission']}.md").read_text().splitlines()
     assert markdown[2].startswith("The model does not describe this vehicle") or markdown[2].startswith(
         "The vehicle file's model does not describe")
+
+
+def test_a_structure_worse_than_the_file_model_on_held_out_windows_is_not_kept(tethys):
+    # A catalogue that can only make the model worse: z_G held above the centre of buoyancy (top-heavy).
+    settings = load_structure_settings()
+    top_heavy = CoefficientPrior("z_g", 0.0001, -0.02, -0.019, 0.001, "test: an unstable vehicle")
+    structure = replace(settings, coefficients=(top_heavy,))
+    vehicle = tethys
+    tables = [tabulate(identify_log(log_entry(str(path))), vehicle) for path in sorted(DATA.glob("*.csv"))]
+    for diagnosis in diagnose_missions(tables, vehicle, load_calibration_settings(), structure):
+        result = diagnosis.as_json()
+        assert diagnosis.structure is None and result["structure"] == [] and diagnosis.vehicle is vehicle
+        assert result["adequacy"]["verdict"] == "inadequate"
+        (message,) = [f for f in result["adequacy"]["failed"] if "did worse on held-out windows" in f]
+        identified, file_model = (float(v) for v in re.findall(r"\(([\d.e+-]+) deg against ([\d.e+-]+) deg", message)[0])
+        assert identified > file_model == pytest.approx(result["heldout"]["pitch_rmse_deg_after"], rel=0.1)
 
 
 def test_bad_structure_catalogue_is_one_line(tmp_path):
