@@ -183,25 +183,31 @@ def _synthesise_second_plant(hours: float, out: str, seed: str) -> dict:
     return {"log": str(mission.log_path), "seconds": time.perf_counter() - start}
 
 
+def _log_tables(path: str):
+    """A log file's vehicle configuration and tables, as `diagnose` builds them."""
+    from pipeline.archive import identify_log, log_entry
+    from pipeline.runner import mission_vehicle, tabulate
+
+    log = identify_log(log_entry(path))
+    vehicle = mission_vehicle(log.vehicle)
+    return vehicle, tabulate(log, vehicle)
+
+
 def bench_identify(hours: float = 6.0, seed: int = 2026) -> dict[str, Any]:
     """Identification + diagnosis of a second-plant mission (`pipeline.synth.second_plant`: a Gazebo-like
     Tethys written apart from the fitted model), beside the current diagnosis of the same log in the same
     run: the catalogue on the vehicle file's model, which is what ``diagnose`` did before adequacy and
     structure."""
-    from pipeline.archive import identify_log, log_entry
     from pipeline.calibrate import WindowProblem
     from pipeline.calibration_settings import load_calibration_settings
     from pipeline.diagnose import diagnose_prepared, prepare_log
     from pipeline.diagnose.analysis import window_residuals
     from pipeline.diagnose.selection import forward_selection
-    from pipeline.runner import mission_vehicle, tabulate
 
     settings = load_calibration_settings()
     with tempfile.TemporaryDirectory() as tmp:
         synth = _child("_synth2", str(hours), tmp, str(seed))
-        log = identify_log(log_entry(synth["log"]))
-        vehicle = mission_vehicle(log.vehicle)
-        tables = tabulate(log, vehicle)
+        vehicle, tables = _log_tables(synth["log"])
     print(f"{hours:g} h second-plant mission (configs/plants/gazebo_tethys.yaml, seed {seed}, no hidden effect), "
           f"synthesised in {synth['seconds']:.0f} s; diagnosed from {vehicle.files[-1].name}")
     prepared = prepare_log(tables, vehicle, settings)
@@ -247,10 +253,8 @@ def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027) -> dict[s
     catalogue effect hidden (kind uniform over the catalogue, size from ``configs/synth.yaml``'s prior), the
     effect named within 25 %; ``count`` with none, no catalogue cause named; every one's held-out pitch RMSE
     against 1.5 times its noise floor. The truth stays here: the diagnosis sees the tables only."""
-    from pipeline.archive import identify_log, log_entry
     from pipeline.calibration_settings import load_calibration_settings
     from pipeline.diagnose import diagnose_missions
-    from pipeline.runner import mission_vehicle, tabulate
     from pipeline.synth import EffectsRequest, load_synth_settings
     from pipeline.synth.second_plant import load_plant_config
     from pipeline.synth.second_plant_mission import synthesise_plant_mission
@@ -267,16 +271,13 @@ def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027) -> dict[s
             mission = synthesise_plant_mission(plant, tmp, np.random.default_rng(int(rng.integers(2**32))),
                                                start_s=1.7e9, duration_s=hours * 3600.0, settings=synth,
                                                hidden_effects=request)
-            log = identify_log(log_entry(str(mission.log_path)))
-            vehicle = mission_vehicle(log.vehicle)
-            tables = tabulate(log, vehicle)
+            vehicle, tables = _log_tables(str(mission.log_path))
         (diagnosis,) = diagnose_missions([tables], vehicle, settings)
         d = diagnosis.as_json()
         causes = {c["name"]: c["estimate"] for c in d["causes"]}
-        confounded = ", ".join(f"{c['name']} {c['estimate']:.3g} ~ {' ~ '.join(c['class'])}"
-                               for c in d["confounded_with_structure"])
+        twins = {c["name"]: c for c in d["confounded_with_structure"]}
+        confounded = ", ".join(f"{n} {c['estimate']:.3g} ~ {' ~ '.join(c['class'])}" for n, c in twins.items())
         truth = mission.extensions.in_units().get(kind) if kind else None
-        twins = {c["name"] for c in d["confounded_with_structure"]}
         if kind:
             hit = kind in causes and abs(causes[kind] - truth) <= 0.25 * abs(truth)
             named += hit
