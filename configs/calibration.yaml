@@ -12,10 +12,11 @@ windows:
   max_abs_pitch_deg: 60.0
   heldout_every: 4         # every 4th usable window is held out of fitting and selection, for the gain (held-out
                            # windows are judged by the trimming, never fitted by it)
-  max_fit_s: 14400.0       # the fitted windows (evenly spread) cover at most this much flight [s], for speed. 7200
-                           # named the same causes on four 6 h first-plant missions (estimates within 4 %) in a
-                           # third less CPU, but on a 6 h second-plant mission (python -m pipeline.bench identify)
-                           # left the identified model at 4.28 deg held out instead of 1.36 deg
+  max_fit_s: 7200.0        # the fitted windows (evenly spread) cover at most this much flight [s], for speed. On four
+                           # 6 h first-plant missions 7200 named the same causes as 14400 (estimates within 4 %) in a
+                           # third less CPU; on a 6 h second-plant mission (python -m pipeline.bench identify) the
+                           # identified model held out 0.40 deg with 7200 against 0.44 deg with 14400, in 25 s CPU
+                           # against 46 s
 
 trimming:                  # windows judged by their own residual, never by the fault catalogue (which only scores)
   coverage: 0.5            # every extension is fitted at once on all fitted windows, then on this fraction of them,
