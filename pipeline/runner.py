@@ -141,7 +141,7 @@ def pooled_classifier(training: pd.DataFrame, indicator_set: str, settings: Clas
     an identical refit registers nothing, `log_classifier`). The calibration versions come with ``training``
     (`training_set`), the code version is logged beside them, ``tags`` on the run."""
     fit = fit_classifier(training, indicator_set, settings)
-    evaluation = evaluate_classifier(training, indicator_set, settings, lost_samples=lost_samples)
+    evaluation = evaluate_classifier(training, indicator_set, settings, lost_samples=lost_samples, fitted=fit)
     run = log_classifier(fit, evaluation, tracking_uri=tracking_uri, experiment=experiment,
                          code_version=code_version, params={}, figures_dir=figures_dir, tags=tags,
                          settings=settings)

@@ -278,9 +278,12 @@ def in_sample_threshold(model: Any, rows: pd.DataFrame, fpr_limit: float) -> flo
     return operating_points(y, scores, fpr_limit)[0].threshold
 
 
-def out_of_fold_scores(training: pd.DataFrame, indicator_set: str,
-                       settings: ClassifierSettings) -> tuple[np.ndarray, str, int, int, np.ndarray]:
+def out_of_fold_scores(training: pd.DataFrame, indicator_set: str, settings: ClassifierSettings,
+                       full: Any = None) -> tuple[np.ndarray, str, int, int, np.ndarray]:
     """Scores of every row by a model fitted without its fold, and the fold's own threshold.
+
+    ``full``: the indicator set's logit already fitted on every row of ``training`` (`fit_classifier`'s
+    results; its coefficients do not depend on the covariance type), else fitted here. Folds start from it.
 
     Returns
     -------
@@ -294,7 +297,8 @@ def out_of_fold_scores(training: pd.DataFrame, indicator_set: str,
     scores = np.full(len(training), np.nan)
     thresholds = np.full(len(training), np.nan)
     y = training["fault"].to_numpy()
-    full, _ = _logit(training, columns, settings, None)
+    if full is None:
+        full, _ = _logit(training, columns, settings, None)
     in_sample = 0
     for g in np.unique(groups):
         held = groups == g
@@ -422,13 +426,17 @@ def evaluate_scores(training: pd.DataFrame, scores: np.ndarray, thresholds: np.n
 
 
 def evaluate_classifier(training: pd.DataFrame, indicator_set: str, settings: ClassifierSettings, *,
-                        lost_samples: int = 0) -> ClassifierEvaluation:
+                        lost_samples: int = 0, fitted: ClassifierFit | None = None) -> ClassifierEvaluation:
     """Leave-one-mission-out evaluation of an indicator set's pooled classifier (see the module docstring).
 
     ``lost_samples`` is the number of usable samples of the missions that did not reach ``training``
-    (reported; `pipeline.classify.indicators.training_set` itself loses none).
+    (reported; `pipeline.classify.indicators.training_set` itself loses none). ``fitted``: `fit_classifier`'s
+    result on the same ``training``, whose coefficients start the folds instead of a second full fit.
     """
-    scores, scheme, folds, in_sample, thresholds = out_of_fold_scores(training, indicator_set, settings)
+    if fitted is not None and (fitted.indicator_set != indicator_set or fitted.samples != len(training)):
+        raise ClassifyError(f"classifier {indicator_set}", "the given fit is of other training rows")
+    scores, scheme, folds, in_sample, thresholds = out_of_fold_scores(
+        training, indicator_set, settings, None if fitted is None else fitted.results)
     return evaluate_scores(training, scores, thresholds, indicator_set, settings, scheme=scheme, folds=folds,
                            in_sample_folds=in_sample, lost_samples=lost_samples)
 

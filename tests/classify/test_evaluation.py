@@ -11,7 +11,7 @@ from sklearn.metrics import roc_auc_score
 
 from pipeline.classify import load_classifier_settings
 from pipeline.classify.events import alarm_events, event_summary
-from pipeline.classify.pooled import evaluate_classifier, mission_bootstrap, prospective_split
+from pipeline.classify.pooled import evaluate_classifier, fit_classifier, mission_bootstrap, prospective_split
 from pipeline.classify.residuals import STATE_INDEX, diverged_samples
 
 SEED = int(os.environ.get("LRAUV_TEST_SEED", "20261216"))
@@ -66,6 +66,17 @@ def test_in_fold_thresholds_come_from_the_training_folds():
     out = evaluation.as_json()
     assert 0.0 < out["in_fold"]["tpr"] <= 1.0 and out["lost_samples"] == 0
     assert out["auc_ci95"][0] <= out["auc"] <= out["auc_ci95"][1]
+
+
+def test_the_pooled_fit_starts_the_folds_with_the_same_scores():
+    training = _missions(np.random.default_rng(SEED + 2))
+    alone = evaluate_classifier(training, "simulated", SETTINGS)
+    fitted = fit_classifier(training, "simulated", SETTINGS)
+    started = evaluate_classifier(training, "simulated", SETTINGS, fitted=fitted)
+    np.testing.assert_allclose(started.thresholds, alone.thresholds, rtol=1e-6)
+    assert started.as_json()["auc"] == pytest.approx(alone.as_json()["auc"], abs=1e-9)
+    with pytest.raises(Exception, match="other training rows"):
+        evaluate_classifier(training.iloc[1:], "simulated", SETTINGS, fitted=fitted)
 
 
 def test_mission_bootstrap_is_seeded_and_widens_with_missions_that_differ():
