@@ -55,7 +55,7 @@ def main(argv: list[str]) -> int:
     else:
         ensure_chromium()
         # one worker per core: the hidden-effect tests synthesise and diagnose missions, minutes each
-        command = [str(BIN / "python"), "-m", "pytest", "-n", "auto", *argv[1:]]
+        command = [str(BIN / "python"), "-m", "pytest", "-n", "auto", "--dist", "loadgroup", *argv[1:]]
     return subprocess.run(command, cwd=ROOT).returncode
 
 
