@@ -15,7 +15,8 @@ says so: ``challenger: lost the race to version N``.
 
 A refit registers nothing when a version of the model was fitted on the same training set with the same
 settings and code (`fit_digest`, tagged on every version): the existing version is returned as it is, with its
-role. Every run logs the training set as a dataset (its digest the content hash, `training_digest`), the model
+role. The search and the registration hold one lock per model (`registration_lock`), so two identical refits at
+once register one version. Every run logs the training set as a dataset (its digest the content hash, `training_digest`), the model
 with its signature and an input example under the registered name, the calibration versions of the missions
 and the code version as parameters, and descriptions of the experiment, run, model and version; the experiment
 is a classic machine-learning one (`EXPERIMENT_KIND`), not the UI's GenAI view.
@@ -29,7 +30,7 @@ import json
 import math
 import tempfile
 import warnings
-from contextlib import contextmanager
+from contextlib import AbstractContextManager, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
@@ -106,14 +107,26 @@ def tracking(uri: str) -> Iterator[None]:
         mlflow.set_registry_uri(before_registry)
 
 
+def promotion_lock(tracking_uri: str) -> AbstractContextManager[None]:
+    """An exclusive lock on the registry's promotions (`store_lock`)."""
+    return store_lock(tracking_uri, "promotion")
+
+
+def registration_lock(tracking_uri: str, name: str) -> AbstractContextManager[None]:
+    """An exclusive lock on registering versions of model ``name`` (`store_lock`): the search for an identical
+    version and the registration are one step, so two identical refits never both register."""
+    return store_lock(tracking_uri, f"{name}.registration")
+
+
 @contextmanager
-def promotion_lock(tracking_uri: str) -> Iterator[None]:
-    """An exclusive lock on the registry's promotions: ``<store>.promotion.lock`` beside a SQLite store, else a
-    file in the temporary folder named after the URI (then it serialises the promotions of one host only)."""
+def store_lock(tracking_uri: str, purpose: str) -> Iterator[None]:
+    """An exclusive lock ``<store>.<purpose>.lock`` beside a SQLite store, else a file in the temporary folder
+    named after the URI and purpose (then it serialises the processes of one host only)."""
     if tracking_uri.startswith("sqlite:///"):
-        path = Path(tracking_uri[len("sqlite:///"):] + ".promotion.lock")
+        path = Path(tracking_uri[len("sqlite:///"):] + f".{purpose}.lock")
     else:
-        path = Path(tempfile.gettempdir()) / f"lrauv-fdd-{hashlib.sha256(tracking_uri.encode()).hexdigest()[:16]}.lock"
+        key = hashlib.sha256(f"{tracking_uri} {purpose}".encode()).hexdigest()[:16]
+        path = Path(tempfile.gettempdir()) / f"lrauv-fdd-{key}.lock"
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("a") as handle:
         fcntl.flock(handle, fcntl.LOCK_EX)
@@ -267,15 +280,16 @@ def _identical_version(client: Any, name: str, digest: str) -> Any | None:
     return max(found, key=lambda v: int(v.version)) if found else None
 
 
-def _reused_run(client: Any, name: str, alias: str, version: Any, auc: float) -> ClassifierRun:
+def _reused_run(client: Any, tracking_uri: str, name: str, alias: str, version: Any, auc: float) -> ClassifierRun:
     """A version registered before from the same training set, settings and code, with its role now and the
     champion AUC its promotion decision was taken against."""
     from mlflow.exceptions import MlflowException
 
-    try:
-        champion = str(client.get_model_version_by_alias(name, alias).version)
-    except MlflowException:
-        champion = None
+    with promotion_lock(tracking_uri):  # after a promotion decision still being taken on that version
+        try:
+            champion = str(client.get_model_version_by_alias(name, alias).version)
+        except MlflowException:
+            champion = None
     experiment_id = client.get_run(version.run_id).info.experiment_id
     decided_against = version.tags.get("champion_auc_before", "none")
     return ClassifierRun(version.run_id, experiment_id, name, str(version.version), champion == str(version.version),
@@ -380,44 +394,46 @@ def log_classifier(fit: ClassifierFit, evaluation: ClassifierEvaluation, *, trac
     with tracking(tracking_uri):
         client = MlflowClient(tracking_uri=tracking_uri, registry_uri=tracking_uri)
         _experiment(client, experiment, tracking_uri, str(cfg.experiment_description))
-        identical = _identical_version(client, name, version_key)
-        if identical is not None:
-            return _reused_run(client, name, alias, identical, evaluation.auc)
-        champion_before, champion_auc = _champion(client, name, alias, training, settings)
-        exp = mlflow.set_experiment(experiment)
-        with mlflow.start_run(run_name=f"{fit.indicator_set} · {len(fit.missions)} missions · {data_digest[:8]}",
-                              description=_run_description(fit, evaluation, data_digest), tags=dict(tags or {})) as run:
-            calibrations = training.attrs.get(METADATA_NAME, {}).get("calibration_versions", {})
-            logged, long_values = _parameters({
-                "indicator_set": fit.indicator_set, "indicators": ",".join(fit.columns),
-                "missions_used": len(fit.missions), "cluster": fit.cluster, "clusters": fit.clusters,
-                "evaluation_scheme": evaluation.scheme, "fpr_limit": evaluation.fpr_limit,
-                "code_version": code_version, "calibration_versions": calibrations,
-                TRAINING_DIGEST: data_digest, FIT_DIGEST: version_key, **params})
-            mlflow.log_params(logged)
-            for key, value in long_values.items():
-                mlflow.log_dict(value, f"params/{key}.json")
-            dataset = mlflow.data.from_pandas(training, name=f"training set ({len(fit.missions)} missions)",
-                                              targets="fault", digest=data_digest)
-            with _integer_labels_never_missing():
-                mlflow.log_input(dataset, context="training")
-            mlflow.log_dict({"missions": list(fit.missions)}, "missions.json")
-            mlflow.log_dict(evaluation.as_json(), "evaluation.json")
-            mlflow.log_table(fit.coefficients, "coefficients.json")
-            with tempfile.TemporaryDirectory() as tmp:
-                table = Path(tmp) / "coefficients.csv"
-                fit.coefficients.to_csv(table, index=False)
-                mlflow.log_artifact(str(table))
-            mlflow.log_artifact(str(roc_path), "figures")
-            mlflow.log_artifact(str(sigmoid_path), "figures")
-            example = _input_example(fit, training, int(cfg.input_example_rows))
-            info = mlflow.statsmodels.log_model(
-                fit.results, name=name, registered_model_name=name, remove_data=True, input_example=example,
-                signature=infer_signature(example, pd.Series(np.asarray(fit.results.predict(example), dtype=float),
-                                                            name="fault_probability")))
-            with _integer_labels_never_missing():
-                mlflow.log_metrics(_metrics(evaluation), model_id=info.model_id, dataset=dataset)
-            version = str(info.registered_model_version)
+        with registration_lock(tracking_uri, name):  # one step: the search for an identical version, the registration
+            identical = _identical_version(client, name, version_key)
+            if identical is not None:
+                return _reused_run(client, tracking_uri, name, alias, identical, evaluation.auc)
+            champion_before, champion_auc = _champion(client, name, alias, training, settings)
+            exp = mlflow.set_experiment(experiment)
+            with mlflow.start_run(run_name=f"{fit.indicator_set} · {len(fit.missions)} missions · {data_digest[:8]}",
+                                  description=_run_description(fit, evaluation, data_digest), tags=dict(tags or {})) as run:
+                calibrations = training.attrs.get(METADATA_NAME, {}).get("calibration_versions", {})
+                logged, long_values = _parameters({
+                    "indicator_set": fit.indicator_set, "indicators": ",".join(fit.columns),
+                    "missions_used": len(fit.missions), "cluster": fit.cluster, "clusters": fit.clusters,
+                    "evaluation_scheme": evaluation.scheme, "fpr_limit": evaluation.fpr_limit,
+                    "code_version": code_version, "calibration_versions": calibrations,
+                    TRAINING_DIGEST: data_digest, FIT_DIGEST: version_key, **params})
+                mlflow.log_params(logged)
+                for key, value in long_values.items():
+                    mlflow.log_dict(value, f"params/{key}.json")
+                dataset = mlflow.data.from_pandas(training, name=f"training set ({len(fit.missions)} missions)",
+                                                  targets="fault", digest=data_digest)
+                with _integer_labels_never_missing():
+                    mlflow.log_input(dataset, context="training")
+                mlflow.log_dict({"missions": list(fit.missions)}, "missions.json")
+                mlflow.log_dict(evaluation.as_json(), "evaluation.json")
+                mlflow.log_table(fit.coefficients, "coefficients.json")
+                with tempfile.TemporaryDirectory() as tmp:
+                    table = Path(tmp) / "coefficients.csv"
+                    fit.coefficients.to_csv(table, index=False)
+                    mlflow.log_artifact(str(table))
+                mlflow.log_artifact(str(roc_path), "figures")
+                mlflow.log_artifact(str(sigmoid_path), "figures")
+                example = _input_example(fit, training, int(cfg.input_example_rows))
+                info = mlflow.statsmodels.log_model(
+                    fit.results, name=name, registered_model_name=name, remove_data=True, input_example=example,
+                    signature=infer_signature(example, pd.Series(np.asarray(fit.results.predict(example), dtype=float),
+                                                                name="fault_probability")))
+                with _integer_labels_never_missing():
+                    mlflow.log_metrics(_metrics(evaluation), model_id=info.model_id, dataset=dataset)
+                version = str(info.registered_model_version)
+                client.set_model_version_tag(name, version, FIT_DIGEST, version_key)  # found from here on
         tolerance = float(cfg.auc_tolerance)
         lost_race_to = None
         with promotion_lock(tracking_uri):  # compare-and-set: decide against the champion as it is now

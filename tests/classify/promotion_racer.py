@@ -42,8 +42,9 @@ def refit(uri: str, indicator: str, figures_dir: str):
     settings = dataclasses.replace(settings, indicator_sets=MappingProxyType(
         {**settings.indicator_sets, "simulated": (indicator,)}))
     training = synthetic_training(settings)
-    return log_classifier(fit_classifier(training, "simulated", settings),
-                          evaluate_classifier(training, "simulated", settings), tracking_uri=uri,
+    fit, evaluation = fit_classifier(training, "simulated", settings), evaluate_classifier(training, "simulated", settings)
+    print("fitted", flush=True)  # for a test that holds the registry until every racer is this far
+    return log_classifier(fit, evaluation, tracking_uri=uri,
                           experiment="promotion-race", code_version="test", params={"indicator": indicator},
                           figures_dir=figures_dir, settings=settings)
 
