@@ -106,6 +106,9 @@ class Diagnosis:
                                            "singular_values": list(structure.singular_values),
                                            "determined": [dict(d) for d in structure.determined],
                                            "equivalence_classes": [list(c) for c in structure.equivalence_classes],
+                                           "effects_explained_by_structure": {
+                                               name: {"multiple_correlation": r, "with": list(members)}
+                                               for name, (r, members) in structure.explained_effects.items()},
                                            "separating_data": dict(structure.separating_advice)}
                                           if structure else None),
             "causes": [c.as_json() for c in self.causes],
@@ -259,12 +262,16 @@ def confounded_with_structure(causes: Sequence[Cause], structure: StructureIdent
     A catalogue effect whose per-log value falls in one equivalence class with a structural coefficient
     identified from the same logs (a lift-slope scale with the fin lift slope, a pitch-damping scale with
     M_qq, an x_G offset with x_G, a buoyancy offset with ρ) is split between the two by their priors alone:
-    it is reported with its class, never as a cause."""
+    it is reported with its class, never as a cause. So is one that several structural coefficients explain
+    together (an elevator lag with M_q̇, Z_uq and M_uq), with them as its class."""
     if structure is None:
         return tuple(causes), ()
     kept, confounded = [], []
     for cause in causes:
-        members = next((c for c in structure.equivalence_classes if f"{mission}:{cause.name}" in c), None)
+        name = f"{mission}:{cause.name}"
+        members = next((c for c in structure.equivalence_classes if name in c), None)
+        if members is None and name in structure.explained_effects:
+            members = (name, *structure.explained_effects[name][1])
         if members is None:
             kept.append(cause)
         else:

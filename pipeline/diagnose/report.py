@@ -105,6 +105,9 @@ def markdown(diagnosis: "Diagnosis", figures: dict[str, str]) -> str:
                       f"{len(ident['determined'])}."]
         for members, advice in ident["separating_data"].items():
             lines.append(f"- not told apart: {members}; would be separated by {advice}")
+        for name, e in ident["effects_explained_by_structure"].items():
+            lines.append(f"- `{name}` is explained by the structure together (multiple correlation "
+                         f"{e['multiple_correlation']:.2f}, most with {', '.join(e['with'])}): not told apart from it")
     lines += ["", "## Causes named", ""]
     if d["causes"]:
         lines += ["| cause | estimate | 95 % interval | CV gain in pitch RMSE [deg] |", "|---|---|---|---|"]

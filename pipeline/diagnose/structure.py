@@ -21,7 +21,14 @@ direction is determined by the data where s exceeds ``identifiability.determined
 singular value is 1). Parameters whose posterior correlation, from (JₛᵀJₛ + I)⁻¹, exceeds
 ``equivalence_correlation`` form one equivalence class: this data set determines only their combination,
 and the prior shares it among them (Raue et al. 2009 on why the Fisher matrix alone can mislead: the
-interval here is the larger of the Laplace and the window-jackknife ones).
+interval here is the larger of the Laplace and the window-jackknife ones). A per-log effect can also be a
+combination of several structural coefficients, none of them correlated with it beyond the threshold: where
+its multiple correlation R with the structure, R² = 1 − Var(e | structure held) / Var(e) in the same
+posterior, exceeds the threshold, the effect is recorded as explained by the structure (with the structural
+coefficients most correlated with it). That is one-way: the structure's own coefficients may still be
+determined by the data, the effect is not told apart from them. On
+second-plant missions an elevator lag had R 0.91–0.96 with M_q̇, Z_uq and M_uq (pairwise at most 0.53–0.79),
+with the lag hidden or not: one log cannot tell a lagging elevator from the hull's added inertia and damping.
 
 The identified model is the vehicle file with the MAP structure; `write_identified_vehicle` saves it as a
 file with ``base:`` the default and, per value, the logs and interval it came from.
@@ -30,7 +37,7 @@ from __future__ import annotations
 
 import os
 from contextlib import ExitStack, contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterator, Mapping, Sequence
 
@@ -151,17 +158,37 @@ class StructureIdentification:
     separating_advice: Mapping[str, str]
     vehicle: VehicleConfig  # the vehicle file with the MAP structure
     fit: FitResult
+    # per-log effects the structure explains jointly (`explained_by_structure`): name → (R, coefficients)
+    explained_effects: Mapping[str, tuple[float, tuple[str, ...]]] = field(default_factory=dict)
 
 
-def _laplace_sd(jacobian: np.ndarray, data_rows: int, prior_sd: np.ndarray) -> tuple[np.ndarray, np.ndarray,
-                                                                                      np.ndarray, np.ndarray]:
-    """Posterior s.d. and correlation (Laplace, unit residual variance), and the SVD of the data's Jacobian
-    in prior-scaled units (singular values, right singular vectors)."""
+@dataclass(frozen=True)
+class Posterior:
+    """The Laplace posterior in prior-scaled units (unit residual variance) and the SVD of the data's
+    Jacobian there."""
+
+    information: np.ndarray  # JₛᵀJₛ + I
+    covariance: np.ndarray
+    singular: np.ndarray
+    vt: np.ndarray  # right singular vectors (rows)
+
+    @property
+    def correlation(self) -> np.ndarray:
+        sd = np.sqrt(np.diag(self.covariance))
+        return self.covariance / np.outer(sd, sd)
+
+    def multiple_correlation(self, held: int) -> np.ndarray:
+        """R of each parameter from index ``held`` on with the first ``held`` (the structure), the others free:
+        R² = 1 − Var(θᵢ | the first held fixed) / Var(θᵢ)."""
+        conditional = np.diag(np.linalg.inv(self.information[held:, held:]))
+        return np.sqrt(np.clip(1.0 - conditional / np.diag(self.covariance)[held:], 0.0, 1.0))
+
+
+def _posterior(jacobian: np.ndarray, data_rows: int, prior_sd: np.ndarray) -> Posterior:
     scaled = jacobian[:data_rows] * prior_sd[None, :]
     _, singular, vt = np.linalg.svd(scaled, full_matrices=False)
-    covariance = np.linalg.inv(scaled.T @ scaled + np.eye(prior_sd.size))
-    sd = np.sqrt(np.diag(covariance))
-    return sd * prior_sd, covariance / np.outer(sd, sd), singular, vt
+    information = scaled.T @ scaled + np.eye(prior_sd.size)
+    return Posterior(information, np.linalg.inv(information), singular, vt)
 
 
 def _classes(names: Sequence[str], correlation: np.ndarray, threshold: float) -> list[tuple[str, ...]]:
@@ -176,6 +203,21 @@ def _classes(names: Sequence[str], correlation: np.ndarray, threshold: float) ->
     for name, group in zip(names, label):
         groups.setdefault(group, []).append(name)
     return [tuple(members) for members in groups.values() if len(members) > 1]
+
+
+def explained_by_structure(names: Sequence[str], posterior: Posterior, structure_count: int, threshold: float,
+                           members: int) -> dict[str, tuple[float, tuple[str, ...]]]:
+    """The per-log parameters (``names`` from ``structure_count`` on) whose multiple correlation with the
+    structural ones (the first ``structure_count``) reaches ``threshold``: name → (R, the ``members``
+    structural coefficients most correlated with it)."""
+    correlation = posterior.correlation
+    out = {}
+    for k, r in enumerate(posterior.multiple_correlation(structure_count)):
+        if r >= threshold:
+            i = structure_count + k
+            top = np.argsort(-np.abs(correlation[i, :structure_count]))[:members]
+            out[names[i]] = (float(r), tuple(names[j] for j in top))
+    return out
 
 
 def _short(name: str) -> str:
@@ -229,7 +271,9 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
                                        structure.fit)
         result = candidate if candidate.cost < result.cost else result
     residual, jacobian = problem.residual_and_jacobian(result.values)
-    laplace_sd, correlation, singular, vt = _laplace_sd(jacobian, problem.data_rows, problem.prior_sd)
+    posterior = _posterior(jacobian, problem.data_rows, problem.prior_sd)
+    laplace_sd = np.sqrt(np.diag(posterior.covariance)) * problem.prior_sd
+    correlation = posterior.correlation
     steps = lowo_steps(jacobian, residual, problem.rows, result.values, problem.lower, problem.upper)
     at_bound = estimates_at_bound(problem, result.values)
     estimates = []
@@ -248,14 +292,19 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
                                                                              s + (k + 1) * len(EXTENSION_NAMES)])))
                for k, log in enumerate(logs)}
     determined = tuple({name: float(weight) for name, weight in zip(problem.names, row) if abs(weight) >= 0.2}
-                       for value, row in zip(singular, vt) if value >= structure.identifiability.determined_ratio)
-    classes = [c for c in _classes(problem.names, correlation, structure.identifiability.equivalence_correlation)
+                       for value, row in zip(posterior.singular, posterior.vt)
+                       if value >= structure.identifiability.determined_ratio)
+    threshold = structure.identifiability.equivalence_correlation
+    classes = [c for c in _classes(problem.names, correlation, threshold)
                if any(name in problem.structure_names for name in c)]
+    explained = explained_by_structure(problem.names, posterior, s, threshold,
+                                       structure.identifiability.joint_class_members)
     advice = {" ~ ".join(c): "; ".join(dict.fromkeys(structure.separating_data.get(_short(n), "more varied manoeuvres")
                                                      for n in c)) for c in classes}
     identified = vehicle.replace(**{e.name: e.estimate for e in estimates})
     return StructureIdentification(tuple(log.data.mission for log in logs), tuple(estimates), effects,
-                                   tuple(map(float, singular)), determined, tuple(classes), advice, identified, result)
+                                   tuple(map(float, posterior.singular)), determined, tuple(classes), advice, identified, result,
+                                   explained)
 
 
 def write_identified_vehicle(identification: StructureIdentification, base: VehicleConfig, path: Path) -> Path:

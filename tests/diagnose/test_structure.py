@@ -15,7 +15,7 @@ from pipeline.archive import identify_log, log_entry
 from pipeline.calibration_settings import load_calibration_settings
 from pipeline.diagnose import confounded_with_structure, diagnose_missions
 from pipeline.diagnose.selection import Cause
-from pipeline.diagnose.structure import StructureIdentification
+from pipeline.diagnose.structure import StructureIdentification, _classes, _posterior, explained_by_structure
 from pipeline.cli import main
 from pipeline.runner import tabulate
 from pipeline.structure_settings import CoefficientPrior, default_structure_path, load_structure_settings
@@ -62,12 +62,34 @@ def test_an_effect_the_log_cannot_tell_from_the_structure_is_not_a_cause(tethys)
     identification = StructureIdentification(
         logs=("m1", "m2"), estimates=(), effects={}, singular_values=(), determined=(),
         equivalence_classes=(("fin_lift_slope", "m1:lift_slope_scale", "m2:lift_slope_scale"), ("x_g_fixed", "m2:cg_x_offset")),
-        separating_advice={}, vehicle=tethys, fit=FitResult((), np.zeros(0), 0.0, 0, True))
-    named = [cause("lift_slope_scale"), cause("cg_x_offset"), cause("elevator_offset")]
+        separating_advice={}, vehicle=tethys, fit=FitResult((), np.zeros(0), 0.0, 0, True),
+        explained_effects={"m1:elevator_lag": (0.95, ("Mqdot", "Zuq", "Muq")), "m2:elevator_offset": (0.93, ("fin_x",))})
+    named = [cause("lift_slope_scale"), cause("cg_x_offset"), cause("elevator_offset"), cause("elevator_lag")]
     kept, confounded = confounded_with_structure(named, identification, "m1")
-    assert [c.name for c in kept] == ["cg_x_offset", "elevator_offset"]  # m1's x_G offset is in no class
-    assert [(c.name, members) for c, members in confounded] == [("lift_slope_scale", identification.equivalence_classes[0])]
+    assert [c.name for c in kept] == ["cg_x_offset", "elevator_offset"]  # neither is m1's in a class or explained
+    assert [(c.name, members) for c, members in confounded] == [
+        ("lift_slope_scale", identification.equivalence_classes[0]),
+        ("elevator_lag", ("m1:elevator_lag", "Mqdot", "Zuq", "Muq"))]
     assert confounded_with_structure(named, None, "m1") == (tuple(named), ())
+
+
+def test_an_effect_that_several_coefficients_explain_together_joins_their_class():
+    """An effect's column near a sum of six structural ones, the data weak beside the priors (as for a
+    lag against the added inertia and damping): no pairwise posterior correlation reaches 0.9, R does."""
+    rng = np.random.default_rng(20261217)
+    structure = rng.normal(size=(4000, 6))
+    effect = structure @ rng.uniform(0.6, 1.4, size=6) + 0.1 * rng.normal(size=4000)
+    jacobian = np.column_stack([structure, effect, rng.normal(size=4000)]) * 0.05
+    posterior = _posterior(jacobian, jacobian.shape[0], np.ones(8))
+    correlation = posterior.correlation
+    assert np.abs(correlation[6, :6]).max() < 0.9
+    r = posterior.multiple_correlation(6)
+    assert r[0] > 0.9 and r[1] < 0.2
+    names = ["Muw", "Zuw", "Muq", "Zuq", "Mqdot", "fin_x", "m:elevator_lag", "m:elevator_offset"]
+    assert _classes(names, correlation, 0.9) == []
+    explained = explained_by_structure(names, posterior, 6, 0.9, 3)
+    top = np.argsort(-np.abs(correlation[6, :6]))[:3]
+    assert list(explained) == ["m:elevator_lag"] and explained["m:elevator_lag"][1] == tuple(names[j] for j in top)
 
 
 def test_identified_vehicle_file_reads_back_with_its_sources(gazebo, tethys):
