@@ -115,10 +115,10 @@ fit:                        # the joint MAP fit (pipeline/diagnose/structure.py)
 identifiability:
   determined_ratio: 2.0     # a scaled direction is determined by the data when its singular value exceeds
                             # this many times the prior's (1): the data's information is 4x the prior's
-  equivalence_correlation: 0.9  # parameters whose posterior correlation exceeds this form one class, and so does
-                            # a per-log effect whose multiple correlation with the structure exceeds it
-  joint_class_members: 3    # with the structural coefficients most correlated with it: on second-plant missions
-                            # an elevator lag's multiple correlation 0.91-0.96 came from M_qdot, Z_uq and M_uq
+  equivalence_correlation: 0.9  # parameters whose posterior correlation exceeds this form one class; a per-log
+                            # effect whose multiple correlation with the structure exceeds it is explained by the structure
+  explained_effect_members: 3   # reported with the structural coefficients most correlated with it: on second-plant
+                            # missions an elevator lag's multiple correlation 0.91-0.96 came from M_qdot, Z_uq and M_uq
 
 separating_data:            # what would separate the members of a class, for the report
   Muw: "steady flight at several angles of attack at one speed (battery trim sweeps with the elevator held)"

@@ -59,7 +59,7 @@ class IdentifiabilitySettings:
 
     determined_ratio: float
     equivalence_correlation: float
-    joint_class_members: int
+    explained_effect_members: int
 
 
 @dataclass(frozen=True)

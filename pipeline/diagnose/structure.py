@@ -298,7 +298,7 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     classes = [c for c in _classes(problem.names, correlation, threshold)
                if any(name in problem.structure_names for name in c)]
     explained = explained_by_structure(problem.names, posterior, s, threshold,
-                                       structure.identifiability.joint_class_members)
+                                       structure.identifiability.explained_effect_members)
     advice = {" ~ ".join(c): "; ".join(dict.fromkeys(structure.separating_data.get(_short(n), "more varied manoeuvres")
                                                      for n in c)) for c in classes}
     identified = vehicle.replace(**{e.name: e.estimate for e in estimates})
