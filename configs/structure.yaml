@@ -99,6 +99,8 @@ effect_prior_sd:          # in each extension's unit (pipeline/vehicle/extension
 fit:                        # the joint MAP fit (pipeline/diagnose/structure.py)
   max_windows_per_log: 40   # fitted windows per log in the structural fit, evenly spread (40 min of 60 s
                             # windows; the catalogue afterwards fits on all of them)
+  max_logs_per_vehicle: 12  # an archive's logs of one vehicle that identify its structure, evenly spread in time:
+                            # twelve 1 h logs with 40 windows each took 235 s CPU, and the fit grows with the logs
   max_nfev: 40              # evaluations of the joint fit (least_squares max_nfev), per start
   max_restarts: 4           # the fit starts again from where it stopped; a restart is kept where it lowers the
   restart_gain: 0.1         # cost by more than this fraction. From a model 20 deg off, least_squares stops on ftol

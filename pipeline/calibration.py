@@ -94,6 +94,17 @@ class Calibration:
         version = hashlib.sha256(json.dumps(draft._content(), sort_keys=True).encode()).hexdigest()[:12]
         return cls(**{**draft.__dict__, "version": version})
 
+    def on_file(self, vehicle: VehicleConfig, derived: VehicleConfig) -> "Calibration":
+        """This calibration, made on ``derived`` (``vehicle`` with some coefficients replaced: a structure
+        identified from the vehicle's logs together), as a calibration of ``vehicle`` itself: the replaced
+        coefficients join the identified structure (this calibration's own identifications take precedence),
+        so `vehicle_model` of ``vehicle`` is the model it was made on, and scoring needs only the vehicle file."""
+        base, changed = vehicle.coefficients._asdict(), derived.coefficients._asdict()
+        structure = {name: value for name, value in changed.items() if value != base[name]}
+        structure.update({c.name: c.value for c in self.structure})
+        return Calibration.create(self.mission, vehicle, self.extensions, self.causes, code_version=self.code_version,
+                                  structure=structure)
+
     def vehicle_model(self, vehicle: VehicleConfig) -> VehicleConfig:
         """``vehicle`` (the configuration this calibration extends) with the identified structure applied."""
         return vehicle.replace(**{c.name: c.value for c in self.structure}) if self.structure else vehicle

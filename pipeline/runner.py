@@ -7,7 +7,8 @@ Each stage is one function of the stage before; the command line (`lrauv-fdd dia
 (Parquet), ``calibration/<mission>/<key>/<mission>.calibration.yaml`` (the key hashes the tables' content but
 for the catalogue's labels, which calibration never reads, the calibration settings and the vehicle files, so
 a rerun on unchanged data, or with a corrected catalogue, reuses every calibration),
-``residuals/<mission>.parquet``, ``figures/``. A mission that fails at any stage is reported in one line and
+``vehicles/<vehicle>/<key>/`` (the structure of a vehicle whose file's model fails its logs, identified from
+all of them together, `archive_vehicle`), ``residuals/<mission>.parquet``, ``figures/``. A mission that fails at any stage is reported in one line and
 left out; the others finish.
 """
 from __future__ import annotations
@@ -59,8 +60,9 @@ from pipeline.classify.registry import ClassifierRun, load_model, log_classifier
 from pipeline.classify.residuals import mission_residuals
 from pipeline.classify.scoring import score_frame
 from pipeline.classify.settings import ClassifierSettings, load_classifier_settings
-from pipeline.diagnose import Diagnosis, PreparedLog, diagnose_prepared, prepare_log
-from pipeline.errors import ArchiveError, LrauvFddError
+from pipeline.diagnose import Diagnosis, PreparedLog, diagnose_prepared, prepare_log, vehicle_structure
+from pipeline.diagnose.structure import write_identified_vehicle
+from pipeline.errors import ArchiveError, CalibrationError, LrauvFddError
 from pipeline.package import package_version
 from pipeline.structure_settings import StructureSettings, default_structure_path
 from pipeline.vehicle.config import VehicleConfig, default_vehicle_path, load_vehicle_config, vehicle_for
@@ -169,16 +171,54 @@ def calibration_key(tables: MissionTables, vehicle: VehicleConfig, settings_path
 
 def cached_calibration(tables: MissionTables, vehicle: VehicleConfig, settings: CalibrationSettings,
                        cache_dir: Path, *, settings_path: Path, code_version: str,
-                       excluded: np.ndarray | None = None) -> Calibration:
-    """The mission's calibrated model, from the cache when its key matches, else by `calibrate`."""
+                       excluded: np.ndarray | None = None, vehicle_file: VehicleConfig | None = None) -> Calibration:
+    """The mission's calibrated model, from the cache when its key matches, else by `calibrate` on
+    ``vehicle``; where ``vehicle`` derives from ``vehicle_file`` (`archive_vehicle`), the calibration is
+    stored as one of ``vehicle_file`` (`Calibration.on_file`)."""
     mission = str(tables.metadata.get("mission_id", "mission"))
     folder = cache_dir / mission / calibration_key(tables, vehicle, settings_path, excluded)
     path = folder / f"{mission}.calibration.yaml"
     if path.exists():
         return Calibration.read(path)
     _, calibration = calibrate(tables, vehicle, settings, code_version=code_version, excluded=excluded)
+    if vehicle_file is not None:
+        calibration = calibration.on_file(vehicle_file, vehicle)
     calibration.write(folder)
     return calibration
+
+
+def archive_vehicle(missions: Sequence[MissionTables], vehicle: VehicleConfig, settings: CalibrationSettings,
+                    cache_dir: Path, *, settings_path: Path) -> Path | None:
+    """The vehicle file with its structure identified from these missions' logs together
+    (`pipeline.diagnose.vehicle_structure`), from the cache when its key matches; None where the vehicle
+    file's model fits every log well enough to need none. A log without a window of normal flight is left
+    out (its own calibration reports it).
+
+    Cached as ``<vehicle>/<key>/<vehicle>.identified.yaml`` (`write_identified_vehicle`: ``base:`` the
+    vehicle file, every value with the logs and its interval), or a ``file-model-kept`` marker; the key
+    hashes every mission's calibration key, so a new log or changed settings identify it again."""
+    ordered = sorted(missions, key=lambda t: str(t.metadata.get("mission_id", "")))
+    digest = hashlib.sha256()
+    for key in sorted(calibration_key(t, vehicle, settings_path) for t in ordered):
+        digest.update(key.encode())
+    folder = cache_dir / vehicle.name / digest.hexdigest()[:16]
+    identified, kept = folder / f"{vehicle.name}.identified.yaml", folder / "file-model-kept"
+    if identified.exists() or kept.exists():
+        return identified if identified.exists() else None
+    prepared = []
+    for tables in ordered:
+        try:
+            prepared.append(prepare_log(tables, vehicle, settings))
+        except CalibrationError:
+            continue
+    identification = vehicle_structure(prepared, vehicle, settings)
+    folder.mkdir(parents=True, exist_ok=True)
+    if identification is None:
+        with atomic_path(kept) as tmp:
+            tmp.write_text(f"none of {len(prepared)} logs is fitted decisively badly by {vehicle.files[-1]}: "
+                           "its structure is kept\n")
+        return None
+    return write_identified_vehicle(identification, vehicle, identified)
 
 
 def label_comparison(tables: MissionTables, vehicle: VehicleConfig, calibration: Calibration, frame: pd.DataFrame,
@@ -263,11 +303,46 @@ def one_line(exc: BaseException) -> str:
     return " ".join(text.split())
 
 
+def _archive_vehicles(ingested: Sequence[tuple[LogEntry, MissionTables]], default_vehicle: VehicleConfig,
+                      settings: CalibrationSettings, cache_dir: Path, settings_path: Path,
+                      failed: list[dict[str, str]], bar: "_Progress"
+                      ) -> tuple[dict[str, tuple[VehicleConfig, VehicleConfig | None]], dict[str, dict[str, Any]]]:
+    """Every mission's vehicle for calibration: its vehicle file, or that file with the structure identified
+    from all of the vehicle's missions in the archive (`archive_vehicle`), with the file it derives from
+    (None for the file itself); and per vehicle what was done. A
+    structural fit that fails is reported (stage ``vehicle structure``) and the file's model is used."""
+    groups: dict[tuple, tuple[VehicleConfig, list[str], list[MissionTables]]] = {}
+    for entry, tables in ingested:
+        vehicle = vehicle_for(entry.vehicle, default_vehicle)
+        group = groups.setdefault((vehicle.name, vehicle.files), (vehicle, [], []))
+        group[1].append(entry.mission_id)
+        group[2].append(tables)
+    vehicles, structures = {}, {}
+    for vehicle, missions, tables in groups.values():
+        chosen, summary = (vehicle, None), {"missions": len(missions), "identified": None}
+        try:
+            identified = archive_vehicle(tables, vehicle, settings, cache_dir, settings_path=settings_path)
+        except Exception as exc:  # noqa: BLE001 - the missions are still calibrated, on the vehicle file
+            failed.append({"mission": vehicle.name, "stage": "vehicle structure", "error": one_line(exc)})
+            bar.line(f"{vehicle.name}: vehicle structure FAILED: {one_line(exc)}")
+            identified = None
+        if identified is not None:
+            chosen = (load_vehicle_config(identified), vehicle)
+            summary["identified"] = str(identified)
+            bar.line(f"{vehicle.name}: structure identified from its {len(missions)} missions together: {identified}")
+        structures[vehicle.name] = summary
+        vehicles.update(dict.fromkeys(missions, chosen))
+    return vehicles, structures
+
+
 def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = None, data_dir: str | Path,
                      vehicle: str | Path | None = None, tracking_uri: str | None = None, progress: bool = True,
                      settings: ClassifierSettings | None = None, calibration_settings: str | Path | None = None,
                      experiment: str | None = None, compare_labels: bool = False) -> dict[str, Any]:
     """Evaluate every mission of an archive and fit, evaluate and register the pooled classifiers.
+
+    Each mission is calibrated on its vehicle's file, or, where that model fits the vehicle's logs decisively
+    badly, on the structure identified from all of them together (`archive_vehicle`); no label is read.
 
     Parameters
     ----------
@@ -291,7 +366,8 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
     -------
     dict
         ``{"classifiers": {set: evaluation JSON + "run"}, "prospective": {set: evaluation JSON + "splits",
-        "skipped"}, "missions": N, "failed": [{"mission", "stage", "error"}], "tracking_uri": ...,
+        "skipped"}, "missions": N, "failed": [{"mission", "stage", "error"}], "vehicle_structures":
+        {vehicle: {"missions", "identified": the identified vehicle file or None}}, "tracking_uri": ...,
         "mlflow_ui": ...}``; every evaluation JSON has ``lost_samples``, the usable samples of missions
         whose residuals had a non-finite indicator (they fail at the ``residuals`` stage). With
         ``compare_labels``, ``"calibration_labels"`` (`pipeline.calibration_labels.comparison_summary`); a
@@ -312,8 +388,8 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
     failed = [{"mission": c.mission_id, "stage": "discover", "error": str(c)} for c in scan.conflicts]
     for conflict in scan.conflicts:
         bar.line(f"{conflict.mission_id}: SKIPPED: {conflict}")
+    ingested: list[tuple[LogEntry, MissionTables]] = []
     for entry in scan.entries:
-        stage = "ingest"
         try:
             tables = current_tables(entry, tables_dir, catalogue)
             if tables is None:
@@ -321,10 +397,20 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
                 if not outcome.ok:
                     raise ArchiveError(entry.path, (outcome.error or "ingestion failed").removeprefix(f"{entry.path}: "))
                 tables = read_tables(*outcome.outputs)
-            mission_vehicle_ = vehicle_for(entry.vehicle, default_vehicle)
+        except Exception as exc:  # noqa: BLE001 - one failing mission must not lose the others
+            failed.append({"mission": entry.mission_id, "stage": "ingest", "error": one_line(exc)})
+            bar.step(entry.mission_id, f"FAILED (ingest): {one_line(exc)}")
+            continue
+        ingested.append((entry, tables))
+    mission_vehicles, structures = _archive_vehicles(ingested, default_vehicle, calibration_settings_,
+                                                     data_dir / "vehicles", settings_path, failed, bar)
+    for entry, tables in ingested:
+        mission_vehicle_, vehicle_file = mission_vehicles[entry.mission_id]
+        try:
             stage = "calibration"
             calibration = cached_calibration(tables, mission_vehicle_, calibration_settings_, data_dir / "calibration",
-                                             settings_path=settings_path, code_version=code_version)
+                                             settings_path=settings_path, code_version=code_version,
+                                             vehicle_file=vehicle_file)
             stage = "residuals"
             frame = residuals(tables, mission_vehicle_, calibration, calibration_settings_, settings)
             try:  # a usable sample with a non-finite indicator fails its mission, named, and is counted lost
@@ -363,7 +449,8 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
                          f"{comparison['heldout_rmse_change_deg']:+.3f} deg")
     bar.close()
     result: dict[str, Any] = {"classifiers": {}, "prospective": {}, "missions": len(frames), "failed": failed,
-                              "tracking_uri": tracking_uri, "mlflow_ui": ui_command(tracking_uri)}
+                              "vehicle_structures": structures, "tracking_uri": tracking_uri,
+                              "mlflow_ui": ui_command(tracking_uri)}
     if compare_labels:
         result["calibration_labels"] = comparison_summary(compared, without_faults)
     if not frames:

@@ -38,7 +38,9 @@ class StructureFitSettings:
     """The joint MAP fit (``fit:``).
 
     ``max_windows_per_log``: at most this many of a log's fitted windows, evenly spread, enter the
-    structural fit (the catalogue afterwards uses them all); ``max_nfev``: evaluations of the joint fit;
+    structural fit (the catalogue afterwards uses them all); ``max_logs_per_vehicle``: at most this many of an
+    archive's logs of one vehicle, evenly spread in time, identify its structure
+    (`pipeline.diagnose.vehicle_structure`); ``max_nfev``: evaluations of the joint fit;
     ``xtol``: its step tolerance relative to the size of the parameter vector; ``max_restarts``: the fit
     starts again from where it stopped, at most this many times, each restart kept only where it lowers the cost
     by more than the fraction ``restart_gain``; ``split_windows``: further starts, each from a fit on the windows cut into
@@ -46,6 +48,7 @@ class StructureFitSettings:
     """
 
     max_windows_per_log: int
+    max_logs_per_vehicle: int
     max_nfev: int
     xtol: float
     max_restarts: int
@@ -156,6 +159,7 @@ def load_structure_settings(path: str | Path | None = None) -> StructureSettings
         raise ConfigError(path, "separating_data: expected a mapping")
     fit = typed_section(data, "fit", StructureFitSettings, path)
     _positive(path, "fit.max_windows_per_log", fit.max_windows_per_log)
+    _positive(path, "fit.max_logs_per_vehicle", fit.max_logs_per_vehicle)
     _positive(path, "fit.max_nfev", fit.max_nfev)
     _positive(path, "fit.restart_gain", fit.restart_gain)
     if any(pieces < 2 for pieces in fit.split_windows):

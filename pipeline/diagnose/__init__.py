@@ -206,6 +206,29 @@ def structure_windows(prepared: PreparedLog, structure: StructureSettings) -> Lo
                       prepared.windows.length)
 
 
+def vehicle_structure(prepared: Sequence[PreparedLog], vehicle: VehicleConfig, settings: CalibrationSettings,
+                      structure: StructureSettings | None = None) -> StructureIdentification | None:
+    """The structure of one vehicle identified jointly from its logs (at most ``fit.max_logs_per_vehicle``,
+    evenly spread; the caller orders them in time) where the vehicle file's model fits any of them decisively
+    badly (`_screen`: even every extension at once leaves held-out pitch far beyond the noise floor); None
+    where it fits none so. No label is read.
+
+    An archive's missions are calibrated on it (`pipeline.runner.evaluate_archive`): one faulty log cannot tell
+    a long fault from the structure, its vehicle's other logs can. Identified from a 1 h second-plant mission
+    with ten minutes of elevator lift at 15 %, M_q|q| came out -22 (its fault-free neighbours: -340 and -358)
+    and the mission's own calibration was inadequate (held out 2.7 deg); identified from the twelve missions of
+    the second-plant test archive (``tests/classify``) together, every mission's calibration on it was adequate
+    (held out 0.25-1.25 deg) and the trimming, which judges windows under that structure, left out 5 windows of
+    that mission, all inside its faults (none under the mission's own structure). A log the screen passes still
+    enters: the structure is the vehicle's, and from the 8 of those 12 missions that the screen failed alone it
+    came out with M_q|q| -726 and the fins 1.53 m aft (0.85 m from all 12; the plant's: 1.05 m)."""
+    structure = structure if structure is not None else load_structure_settings()
+    if not any(_screen(vehicle, p, settings, structure) is not None for p in prepared):
+        return None
+    chosen = [prepared[i] for i in evenly_spread(len(prepared), structure.fit.max_logs_per_vehicle)]
+    return identify_structure(vehicle, [structure_windows(p, structure) for p in chosen], settings, structure)
+
+
 def diagnose_missions(tables: Sequence[MissionTables], vehicle: VehicleConfig, settings: CalibrationSettings,
                       structure: StructureSettings | None = None) -> list[Diagnosis]:
     """Calibrate and diagnose logs of one vehicle given together (see `diagnose_prepared`)."""
@@ -309,4 +332,4 @@ def diagnose_mission(tables: MissionTables, vehicle: VehicleConfig, settings: Ca
 
 
 __all__ = ["Diagnosis", "PreparedLog", "diagnose_mission", "diagnose_missions", "diagnose_prepared", "prepare_log",
-           "structure_windows"]
+           "structure_windows", "vehicle_structure"]

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 from mlflow import MlflowClient
 
@@ -47,6 +48,13 @@ def test_failing_mission_is_reported_and_others_complete(evaluated):
     assert result["missions"] == 12
     for summary in result["classifiers"].values():
         assert summary["missions"] == 12
+
+
+def test_each_vehicle_keeps_its_file_model_where_it_fits_the_logs(evaluated):
+    # The first plant flies the vehicle files' own models: no structure is identified for either vehicle.
+    structures = evaluated["result"]["vehicle_structures"]
+    assert structures == {"tethys": {"missions": 6, "identified": None}, "daphne": {"missions": 6, "identified": None}}
+    assert len(list(Path(evaluated["data"], "vehicles").glob("*/*/file-model-kept"))) == 2
 
 
 def test_registry_holds_champions(evaluated):
