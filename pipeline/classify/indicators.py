@@ -15,12 +15,26 @@ SIGNATURE_COLUMNS = ("pitch_prediction_error_deg", "depth_rate_prediction_error_
                      "elevator_servo_residual_deg", "mass_position_servo_residual_mm")
 """Residual-frame columns that fault isolation reads (`pipeline.classify.isolation`), carried when present."""
 
+def _abs_from_median(values: np.ndarray) -> np.ndarray:
+    """|x − median x| over one mission's usable samples: the residual beyond the mission's own static offset.
+
+    A calibration on 60 s windows can miss a static pitch offset that a simulation running for minutes shows:
+    on the second-plant test archive (``tests/classify``), five of twelve missions flew 2.0-2.9 deg off their
+    residual simulation in normal flight, the others 0.1-0.5 deg; over the calibration windows of one of the
+    five the offset was -0.04 deg, in its residual simulation -2.45 deg. An
+    offset held through the whole mission is a trim the calibration missed, not a fault; a fault that lasts
+    less than half the mission does not move the median."""
+    return np.abs(values - np.median(values)) if values.size else values
+
+
 _TRANSFORMS = {
     "identity": lambda values: values,
     "negate": lambda values: -values,
     "abs": np.abs,
+    "abs_from_median": _abs_from_median,
 }
-_TRANSFORM_WORDS = {"identity": "{}", "negate": "minus ({})", "abs": "|{}|"}
+_TRANSFORM_WORDS = {"identity": "{}", "negate": "minus ({})", "abs": "|{}|",
+                    "abs_from_median": "|{} minus its median over the mission|"}
 
 
 def indicator_meaning(spec: IndicatorSpec) -> str:
@@ -39,14 +53,16 @@ def training_set_columns(settings: ClassifierSettings) -> tuple[dict[str, str], 
 
 
 def indicator_values(frame: pd.DataFrame, spec: IndicatorSpec) -> np.ndarray:
-    """The indicator ``spec`` of every row of a residual frame (float; booleans become 0/1)."""
+    """The indicator ``spec`` of every row of one mission's usable rows of a residual frame (float; booleans
+    become 0/1; a transform relative to the mission, ``abs_from_median``, is relative to those rows)."""
     if spec.column not in frame:
         raise ClassifyError(spec.name, f"the residual frame has no column {spec.column!r}")
     return _TRANSFORMS[spec.transform](frame[spec.column].to_numpy(dtype=float))
 
 
 def indicator_frame(frame: pd.DataFrame, settings: ClassifierSettings) -> pd.DataFrame:
-    """Every configured indicator of a residual frame, one column each (same index)."""
+    """Every configured indicator of one mission's usable rows of a residual frame, one column each (same
+    index)."""
     return pd.DataFrame({name: indicator_values(frame, spec) for name, spec in settings.indicators.items()},
                         index=frame.index)
 

@@ -19,12 +19,12 @@ def score_frame(frame: pd.DataFrame, results: Any, settings: ClassifierSettings)
     ClassifyError
         If a usable row has a non-finite indicator (never dropped).
     """
-    indicators = indicator_frame(frame, settings)
     usable = frame["usable"].to_numpy(bool)
-    lost = usable & ~np.isfinite(indicators.to_numpy()).all(axis=1)
+    indicators = indicator_frame(frame[usable], settings)
+    lost = ~np.isfinite(indicators.to_numpy()).all(axis=1)
     if lost.any():
         raise ClassifyError("scoring", f"{int(lost.sum())} usable samples have a non-finite indicator")
     probability = np.full(len(frame), np.nan)
     if usable.any():
-        probability[usable] = fault_probability(results, indicators[usable])
+        probability[usable] = fault_probability(results, indicators)
     return pd.DataFrame({"time": frame["time"].to_numpy(float), "fault_probability": probability, "usable": usable})

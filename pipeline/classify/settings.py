@@ -12,7 +12,7 @@ from pipeline.package import config_path
 from pipeline.errors import ConfigError, LrauvFddError
 from pipeline.yaml_file import read_yaml_mapping, typed_section
 
-TRANSFORMS = ("identity", "negate", "abs")
+TRANSFORMS = ("identity", "negate", "abs", "abs_from_median")
 ACTUATOR_INPUTS = ("command", "measured")
 
 
