@@ -15,13 +15,32 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from pipeline.calibration import Calibration
 from pipeline.classify import load_classifier_settings
+from pipeline.vehicle.config import load_vehicle_config
 
 KINDS = {"elevator_loss", "elevator_stuck", "collision", "battery_stuck"}
 
 
 def _residuals(evaluated) -> pd.DataFrame:
     return pd.concat([pd.read_parquet(p) for p in sorted(Path(evaluated["data"], "residuals").glob("*.parquet"))])
+
+
+def test_the_vehicle_structure_is_identified_from_all_its_missions_and_the_calibrations_carry_it(
+        second_plant_evaluated, tethys):
+    structures = second_plant_evaluated["result"]["vehicle_structures"]
+    assert set(structures) == {"tethys"} and structures["tethys"]["missions"] == 12
+    identified = load_vehicle_config(structures["tethys"]["identified"])
+    # The plant has no Munk moment (M_uw = 0); the file's is +106 kg.
+    assert abs(identified.coefficients.Muw) < 0.25 * tethys.coefficients.Muw
+    calibrations = [Calibration.read(p) for p in Path(second_plant_evaluated["data"], "calibration").glob("*/*/*.yaml")]
+    assert len(calibrations) == 12
+    for calibration in calibrations:
+        # a calibration of the vehicle file itself, whose structure reproduces the identified model
+        assert calibration.vehicle_files == tuple(str(p) for p in tethys.files)
+        changed = {n for n, v in identified.coefficients._asdict().items() if v != getattr(tethys.coefficients, n)}
+        assert changed and changed <= {c.name for c in calibration.structure}
+        assert abs(calibration.vehicle_model(tethys).coefficients.Muw) < 0.25 * tethys.coefficients.Muw
 
 
 def test_residuals_are_bounded_and_no_usable_sample_is_lost(second_plant_evaluated):
@@ -51,12 +70,9 @@ def test_the_model_based_classifiers_beat_the_empirical(second_plant_evaluated):
         assert classifiers["combined"]["per_kind_auc"][kind] >= 0.95, kind
 
 
-@pytest.mark.xfail(strict=True, reason="issue 12 item 6 not met: on the second plant a loss of elevator lift is "
-                                       "barely seen (per-kind AUC 0.61 combined, 0.65 simulated; AUC 0.87 combined, "
-                                       "0.86 simulated, with the structure identified per mission), because "
-                                       "calibration, which reads no label, absorbs part of the loss into the lift "
-                                       "slope it identifies")
 def test_simulated_or_combined_auc_reaches_the_required_095(second_plant_evaluated):
+    # With each mission calibrated on its own structure: 0.862 simulated, 0.870 combined; on the structure of
+    # all twelve together 0.947 / 0.940, and 0.958 combined with the residual beyond the mission's median.
     classifiers = second_plant_evaluated["result"]["classifiers"]
     assert max(classifiers["simulated"]["auc"], classifiers["combined"]["auc"]) >= 0.95
 
@@ -69,24 +85,14 @@ def _detected_in_fold(evaluated) -> dict[str, dict[str, int]]:
     return detected
 
 
-def test_every_kind_but_lift_loss_is_detected_at_an_in_fold_operating_point(second_plant_evaluated):
+def test_every_kind_is_detected_at_an_in_fold_operating_point(second_plant_evaluated):
     detected = _detected_in_fold(second_plant_evaluated)
-    # By some classifier at its own in-fold operating point, as issue 12 asks (the combined one caught no
-    # collision there before the structure was identified per mission; now 7 of 8).
-    for kind in ("elevator_stuck", "battery_stuck", "collision"):
+    # By some classifier at its own in-fold operating point, as issue 12 asks. A loss of elevator lift is the
+    # hardest: one of four episodes, by the prediction error, and none with each mission's own structure.
+    for kind in KINDS:
         assert max(detected[kind].values()) >= 1, kind
-    for kind in ("elevator_stuck", "battery_stuck"):
+    for kind in ("elevator_stuck", "battery_stuck", "collision"):
         assert detected[kind]["combined"] >= 1, kind
-
-
-@pytest.mark.xfail(strict=True, reason="issue 12 item 6 not met: with calibration that reads no label, no episode "
-                                       "of lost elevator lift on the second plant is detected in fold. The model "
-                                       "misses this plant's normal flight by far more than the noise, so the "
-                                       "trimming keeps the fault's windows and calibration absorbs part of the "
-                                       "loss; the detection seen before came from calibrating each mission, the "
-                                       "scored one included, with its labels")
-def test_a_loss_of_elevator_lift_is_detected_at_an_in_fold_operating_point(second_plant_evaluated):
-    assert max(_detected_in_fold(second_plant_evaluated)["elevator_loss"].values()) >= 1
 
 
 def test_in_fold_operating_points_and_intervals(second_plant_evaluated):
