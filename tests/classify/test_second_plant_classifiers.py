@@ -13,10 +13,13 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pytest
 
+from pipeline.archive import read_tables
+from pipeline.archive.store import table_paths
 from pipeline.calibration import Calibration
+from pipeline.calibration_settings import load_calibration_settings
 from pipeline.classify import load_classifier_settings
+from pipeline.runner import residuals
 from pipeline.vehicle.config import load_vehicle_config
 
 KINDS = {"elevator_loss", "elevator_stuck", "collision", "battery_stuck"}
@@ -41,6 +44,14 @@ def test_the_vehicle_structure_is_identified_from_all_its_missions_and_the_calib
         changed = {n for n, v in identified.coefficients._asdict().items() if v != getattr(tethys.coefficients, n)}
         assert changed and changed <= {c.name for c in calibration.structure}
         assert abs(calibration.vehicle_model(tethys).coefficients.Muw) < 0.25 * tethys.coefficients.Muw
+    # the vehicle file and one stored calibration simulate the residuals the evaluation scored
+    calibration = calibrations[0]
+    data = Path(second_plant_evaluated["data"])
+    tables = read_tables(*table_paths(data / "tables", calibration.mission))
+    again = residuals(tables, tethys, calibration, load_calibration_settings(), load_classifier_settings())
+    stored = pd.read_parquet(data / "residuals" / f"{calibration.mission}.parquet")
+    usable = stored["usable"].to_numpy()
+    assert np.array_equal(again["pitch_residual_deg"].to_numpy()[usable], stored["pitch_residual_deg"].to_numpy()[usable])
 
 
 def test_residuals_are_bounded_and_no_usable_sample_is_lost(second_plant_evaluated):
