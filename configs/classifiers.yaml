@@ -33,7 +33,7 @@ residuals:
   # error grew from 3.5 deg (2 s) to 13 deg (10 s), and fault/normal separation peaked at 3-4 s.
   prediction_horizon_s: 3.0           # [s]
 
-indicators:                # name: a column of the residual frame and a transform (identity, negate, abs, abs_from_median)
+indicators:                # name: a column of the residual frame and a transform (pipeline/classify/indicators.py)
   negative_pitch_deg: {column: pitch_deg, transform: negate}          # §3.1: negative pitch angle
   abs_pitch_residual_deg: {column: pitch_residual_deg, transform: abs}   # §3.2, Eq. 2.14: |observed - simulated|
   abs_pitch_residual_from_median_deg: {column: pitch_residual_deg, transform: abs_from_median}  # beyond the mission's
@@ -52,8 +52,8 @@ indicator_sets:            # one pooled logistic classifier per set (Table 3.3: 
   empirical: [negative_pitch_deg]
   simulated: [abs_pitch_residual_deg]
   combined: [abs_pitch_residual_deg, abs_pitch_residual_from_median_deg, abs_depth_rate_residual_m_s, elevator_saturated,
-             diverged, since_reinit_s, abs_pitch_prediction_error_deg, abs_depth_rate_prediction_error_m_s, abs_elevator_servo_residual_deg,
-             abs_mass_position_servo_residual_mm]
+             diverged, since_reinit_s, abs_pitch_prediction_error_deg, abs_depth_rate_prediction_error_m_s,
+             abs_elevator_servo_residual_deg, abs_mass_position_servo_residual_mm]
   predicted: [abs_pitch_prediction_error_deg, abs_depth_rate_prediction_error_m_s]   # cannot run away (3 s ahead)
 
 fit:

@@ -7,9 +7,9 @@ Each stage is one function of the stage before; the command line (`lrauv-fdd dia
 (Parquet), ``calibration/<mission>/<key>/<mission>.calibration.yaml`` (the key hashes the tables' content but
 for the catalogue's labels, which calibration never reads, the calibration settings and the vehicle files, so
 a rerun on unchanged data, or with a corrected catalogue, reuses every calibration),
-``vehicles/<vehicle>/<key>/`` (the structure of a vehicle whose file's model fails its logs, identified from
-all of them together, `archive_vehicle`), ``residuals/<mission>.parquet``, ``figures/``. A mission that fails at any stage is reported in one line and
-left out; the others finish.
+``vehicles/<vehicle>/<key>/`` (the structure of a vehicle whose file's model fails its logs, identified from all
+of them together, `archive_vehicle`), ``residuals/<mission>.parquet``, ``figures/``. A mission that fails at any
+stage is reported in one line and left out; the others finish.
 """
 from __future__ import annotations
 
@@ -307,10 +307,10 @@ def _archive_vehicles(ingested: Sequence[tuple[LogEntry, MissionTables]], defaul
                       settings: CalibrationSettings, cache_dir: Path, settings_path: Path,
                       failed: list[dict[str, str]], bar: "_Progress"
                       ) -> tuple[dict[str, tuple[VehicleConfig, VehicleConfig | None]], dict[str, dict[str, Any]]]:
-    """Every mission's vehicle for calibration: its vehicle file, or that file with the structure identified
-    from all of the vehicle's missions in the archive (`archive_vehicle`), with the file it derives from
-    (None for the file itself); and per vehicle what was done. A
-    structural fit that fails is reported (stage ``vehicle structure``) and the file's model is used."""
+    """Every mission's vehicle for calibration: its vehicle file, or that file with the structure identified from
+    all of the vehicle's missions in the archive (`archive_vehicle`), with the file it derives from (None for
+    the file itself); and per vehicle what was done. A structural fit that fails is reported (stage ``vehicle
+    structure``) and the file's model is used."""
     groups: dict[tuple, tuple[VehicleConfig, list[str], list[MissionTables]]] = {}
     for entry, tables in ingested:
         vehicle = vehicle_for(entry.vehicle, default_vehicle)

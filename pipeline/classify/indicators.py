@@ -18,12 +18,12 @@ SIGNATURE_COLUMNS = ("pitch_prediction_error_deg", "depth_rate_prediction_error_
 def _abs_from_median(values: np.ndarray) -> np.ndarray:
     """|x − median x| over one mission's usable samples: the residual beyond the mission's own static offset.
 
-    A calibration on 60 s windows can miss a static pitch offset that a simulation running for minutes shows:
-    on the second-plant test archive (``tests/classify``), five of twelve missions flew 2.0-2.9 deg off their
-    residual simulation in normal flight, the others 0.1-0.5 deg; over the calibration windows of one of the
-    five the offset was -0.04 deg, in its residual simulation -2.45 deg. An
-    offset held through the whole mission is a trim the calibration missed, not a fault; a fault that lasts
-    less than half the mission does not move the median."""
+    A calibration on 60 s windows can miss a static pitch offset that a simulation running for minutes shows: on the
+    second-plant test archive (``tests/classify``), five of twelve missions flew 2.0-2.9 deg off their residual
+    simulation in normal flight, the others 0.1-0.5 deg; over the calibration windows of one of the five the
+    offset was -0.04 deg, in its residual simulation -2.45 deg. An offset held through the whole mission is a
+    trim the calibration missed, not a fault; a fault that lasts less than half the mission does not move the
+    median."""
     return np.abs(values - np.median(values)) if values.size else values
 
 
