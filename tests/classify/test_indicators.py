@@ -19,12 +19,11 @@ def test_a_static_offset_is_removed_and_a_fault_is_not():
     rng = np.random.default_rng(20261217)
     offset = rng.choice([-1, 1]) * rng.uniform(1.0, 3.0)
     residual = offset + rng.normal(0.0, 0.3, 2000)
-    fault = slice(int(rng.integers(100, 1000)), None)
-    residual[fault][:400] += rng.choice([-1, 1]) * rng.uniform(5.0, 10.0)
-    values = indicator_values(pd.DataFrame({"pitch_residual_deg": residual}), FROM_MEDIAN)
+    start = int(rng.integers(100, 1000))
     inside = np.zeros(residual.size, bool)
-    inside[fault] = True
-    inside[np.flatnonzero(inside)[400:]] = False
+    inside[start:start + 400] = True  # a fault of a fifth of the mission
+    residual[inside] += rng.choice([-1, 1]) * rng.uniform(5.0, 10.0)
+    values = indicator_values(pd.DataFrame({"pitch_residual_deg": residual}), FROM_MEDIAN)
     assert np.median(values[~inside]) < 0.4 < 4.0 < np.median(values[inside])
     assert np.median(np.abs(residual[~inside])) > abs(offset) - 0.3  # without it, normal flight sits at the offset
 
