@@ -129,8 +129,7 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
             print(f"lrauv-fdd: error: {exc}", file=sys.stderr)
             failed += 1
             continue
-        key = (vehicle.name, tuple(str(f) for f in vehicle.files))
-        groups.setdefault(key, (vehicle, []))[1].append(prepared)
+        groups.setdefault(vehicle.key, (vehicle, []))[1].append(prepared)
         paths[prepared.data.mission] = str(path)
     for vehicle, prepared in groups.values():
         try:

@@ -314,7 +314,7 @@ def _archive_vehicles(ingested: Sequence[tuple[LogEntry, MissionTables]], defaul
     groups: dict[tuple, tuple[VehicleConfig, list[str], list[MissionTables]]] = {}
     for entry, tables in ingested:
         vehicle = vehicle_for(entry.vehicle, default_vehicle)
-        group = groups.setdefault((vehicle.name, vehicle.files), (vehicle, [], []))
+        group = groups.setdefault(vehicle.key, (vehicle, [], []))
         group[1].append(entry.mission_id)
         group[2].append(tables)
     vehicles, structures = {}, {}

@@ -45,6 +45,12 @@ class VehicleConfig:
     sources: Mapping[str, str] = field(repr=False)
     files: tuple[Path, ...] = ()
 
+    @property
+    def key(self) -> tuple[str, tuple[str, ...]]:
+        """Name and files: logs whose configurations share it are simulated with the same vehicle, and only
+        they are identified together."""
+        return self.name, tuple(str(f) for f in self.files)
+
     def replace(self, **changes: float) -> "VehicleConfig":
         """A copy with some coefficients changed (names as in `VehicleCoefficients`)."""
         unknown = set(changes) - set(COEFFICIENT_NAMES)
