@@ -169,3 +169,8 @@ adequacy:                   # the verdict on a calibrated model (pipeline/diagno
   # raise its RMSE. With 3 starts it was a fifth of a 6 h mission's diagnosis; on the shipped Gazebo CSVs and
   # 6 h second-plant missions one start gives the same decision (far above 50x).
   screen_starts: 1
+  # The held-out pitch floor with the logged speed's noise (pipeline/diagnose/adequacy.py, floor_with_speed):
+  # realisations of that noise propagated through the forced speed. Reported beside the pitch noise floor; the
+  # RMSE check above stays on the pitch noise floor. 16 draws: the floor's own Monte Carlo spread is about
+  # 1/sqrt(2 x 16) = 18 % in variance, 9 % in RMSE.
+  speed_floor_draws: 16

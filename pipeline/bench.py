@@ -236,7 +236,8 @@ def bench_identify(hours: float = 6.0, seed: int = 2026) -> dict[str, Any]:
     print(f"adequacy + structure identification + diagnosis: {ours:.1f} s wall, {ours_cpu:.1f} s CPU (target < 60 s "
           f"on one core); verdict "
           f"{d['adequacy']['verdict']}; held-out pitch RMSE {held.get('pitch_rmse_deg_before', math.nan):.2f} -> "
-          f"{after:.2f} deg (noise floor {d['adequacy']['evidence']['noise_floor_deg']:.3f} deg); named {named}")
+          f"{after:.2f} deg (pitch noise floor {d['adequacy']['evidence']['noise_floor_deg']:.3f} deg, with the speed's "
+          f"noise {d['adequacy']['evidence']['noise_floor_with_speed_deg']:.3f} deg); named {named}")
     for e in d["structure"]:
         print(f"  {e['name']:>16} {e['prior']['centre']:>10.4g} -> {e['estimate']:>10.4g} {e['unit']:<8} "
               f"95 % [{e['ci95'][0]:.4g}, {e['ci95'][1]:.4g}]{' at a bound' if e['at_bound'] else ''}")
@@ -245,6 +246,7 @@ def bench_identify(hours: float = 6.0, seed: int = 2026) -> dict[str, Any]:
             "identify_s": round(ours, 2), "identify_cpu_s": round(ours_cpu, 2),
             "current_rmse_deg": round(current_rmse, 3), "identified_rmse_deg": round(after, 3),
             "noise_floor_deg": round(d["adequacy"]["evidence"]["noise_floor_deg"], 4),
+            "noise_floor_with_speed_deg": round(d["adequacy"]["evidence"]["noise_floor_with_speed_deg"], 4),
             "verdict": d["adequacy"]["verdict"], "target_s": 60, "met_cpu": bool(ours_cpu < 60)}
 
 
@@ -252,7 +254,8 @@ def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027) -> dict[s
     """Issue 11's criteria on second-plant missions, from the default tethys.yaml: ``count`` missions with one
     catalogue effect hidden (kind uniform over the catalogue, size from ``configs/synth.yaml``'s prior), the
     effect named within 25 %; ``count`` with none, no catalogue cause named; every one's held-out pitch RMSE
-    against 1.5 times its noise floor. The truth stays here: the diagnosis sees the tables only."""
+    against 1.5 times its noise floor, the pitch noise's and the one with the logged speed's noise too
+    (`pipeline.diagnose.adequacy.floor_with_speed`). The truth stays here: the diagnosis sees the tables only."""
     from pipeline.calibration_settings import load_calibration_settings
     from pipeline.diagnose import diagnose_missions
     from pipeline.synth import EffectsRequest, load_synth_settings
@@ -262,7 +265,7 @@ def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027) -> dict[s
 
     settings, synth, plant = load_calibration_settings(), load_synth_settings(), load_plant_config()
     rng = np.random.default_rng(seed)
-    named = in_class = quiet = near_floor = 0
+    named = in_class = quiet = near_floor = near_speed_floor = 0
     start = time.perf_counter()
     for index in range(2 * count):
         kind = str(rng.choice([spec.name for spec in CATALOGUE])) if index < count else None
@@ -285,18 +288,22 @@ def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027) -> dict[s
         else:
             hit = not causes
             quiet += hit
-        ratio = d["adequacy"]["evidence"]["rmse_to_noise"]
+        evidence = d["adequacy"]["evidence"]
+        ratio, speed_ratio = evidence["rmse_to_noise"], evidence["rmse_to_floor_with_speed"]
         near_floor += ratio <= 1.5
+        near_speed_floor += speed_ratio <= 1.5
         hidden = f"{kind} {truth:.3g}" if kind else "nothing"
         print(f"hidden {hidden}: named {', '.join(f'{n} {v:.3g}' for n, v in causes.items()) or 'nothing'} "
               f"({'right' if hit else 'wrong'}){f'; not told apart from the structure: {confounded}' if confounded else ''}; verdict {d['adequacy']['verdict']}; held-out RMSE "
-              f"{d['heldout'].get('pitch_rmse_deg_after', math.nan):.3f} deg, {ratio:.1f}x the noise floor", flush=True)
+              f"{d['heldout'].get('pitch_rmse_deg_after', math.nan):.3f} deg, {ratio:.1f}x the pitch noise, "
+              f"{speed_ratio:.2f}x the floor with the speed's noise", flush=True)
     print(f"{hours:g} h second-plant missions: effect named within 25 % on {named}/{count} (issue 11: >= 8; reported "
           f"as not told apart from the structure on {in_class}), no cause on {quiet}/{count} without one (>= 9), held-out "
-          f"RMSE within 1.5x the noise floor on {near_floor}/{2 * count}")
+          f"RMSE within 1.5x the pitch noise on {near_floor}/{2 * count}, within 1.5x the floor with the speed's noise on "
+          f"{near_speed_floor}/{2 * count}")
     return {"hours": hours, "seed": seed, "named_within_25pct": named, "effect_in_a_structure_class": in_class,
             "no_cause_without_effect": quiet,
-            "rmse_within_1p5_noise": near_floor, "missions": 2 * count, "seconds": round(time.perf_counter() - start, 1)}
+            "rmse_within_1p5_noise": near_floor, "rmse_within_1p5_floor_with_speed": near_speed_floor, "missions": 2 * count, "seconds": round(time.perf_counter() - start, 1)}
 
 
 def main(argv: list[str] | None = None) -> int:

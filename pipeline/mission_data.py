@@ -10,7 +10,7 @@ SNAME body axes (x forward, z down), SI units; the 12-state order of Eq. 2.9 (`S
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Mapping
 
 import numpy as np
@@ -91,6 +91,10 @@ class MissionData:
         ``excluded`` by the caller.
     noise_pitch, noise_depth_rate : float
         Measurement noise estimates [rad], [m/s] used as residual weights.
+    noise_speed : float
+        The logged speed's noise [m/s] (second differences, before smoothing); 0 where the speed is a command
+        or the propeller rate times the advance ratio. It limits how closely even a correct model can follow
+        pitch (`pipeline.diagnose.adequacy.floor_with_speed`).
     """
 
     mission: str
@@ -102,6 +106,7 @@ class MissionData:
     noise_pitch: float
     noise_depth_rate: float
     exclusions: Mapping[str, int]
+    noise_speed: float = 0.0
 
 
 def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: CalibrationSettings, *,
@@ -144,7 +149,7 @@ def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: Calibr
     buoyancy = column(control, "buoyancy_volume")
     buoyancy = fill(buoyancy - np.nanmedian(buoyancy)) if np.isfinite(buoyancy).any() else np.zeros(n)
     controls = ControlSeries(dt, fill(column(control, "elevator")), fill(column(control, "rudder")),
-                             np.asarray(axial_drag_thrust(vc, measured[:, U]), float),
+                             _thrust(vehicle, measured[:, U]),
                              np.where(np.abs(propeller) > 0, vc.propeller_torque, 0.0),
                              fill(column(control, "mass_position")), buoyancy)
 
@@ -162,4 +167,17 @@ def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: Calibr
     theta_obs = np.where(valid, column(state, "theta"), np.nan)
     return MissionData(mission, time, controls, measured, depth_rate, usable,
                        _noise_sd(theta_obs, math.radians(floor.pitch_deg)),
-                       _noise_sd(np.where(valid, depth_rate, np.nan), floor.depth_rate_m_s), exclusions)
+                       _noise_sd(np.where(valid, depth_rate, np.nan), floor.depth_rate_m_s), exclusions,
+                       _noise_sd(np.where(valid, column(state, "u"), np.nan), 0.0))
+
+
+def _thrust(vehicle: VehicleConfig, speed: np.ndarray) -> np.ndarray:
+    """Thrust [N]: the hull's axial drag at the forced ``speed`` (the reference's propulsion model)."""
+    return np.asarray(axial_drag_thrust(vehicle.coefficients, speed), float)
+
+
+def with_speed_offset(data: MissionData, vehicle: VehicleConfig, offset: np.ndarray) -> MissionData:
+    """``data`` with ``offset`` [m/s] added to the forced speed, and the thrust, the drag at that speed, with it."""
+    measured = data.measured.copy()
+    measured[:, U] += offset
+    return replace(data, measured=measured, controls=replace(data.controls, thrust=_thrust(vehicle, measured[:, U])))

@@ -75,6 +75,7 @@ class AdequacySettings:
     max_cv_to_in_sample: float
     decisive_rmse_to_noise: float
     screen_starts: int
+    speed_floor_draws: int
 
 
 @dataclass(frozen=True)
@@ -167,6 +168,7 @@ def load_structure_settings(path: str | Path | None = None) -> StructureSettings
     adequacy = typed_section(data, "adequacy", AdequacySettings, path)
     _positive(path, "adequacy.ljung_box_lags", adequacy.ljung_box_lags)
     _positive(path, "adequacy.screen_starts", adequacy.screen_starts)
+    _positive(path, "adequacy.speed_floor_draws", adequacy.speed_floor_draws)
     return StructureSettings(
         coefficients=tuple(priors),
         effect_prior_sd=MappingProxyType(effect_sd),

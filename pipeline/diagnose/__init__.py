@@ -35,9 +35,11 @@ from pipeline.diagnose.adequacy import (
     Adequacy,
     AdequacyEvidence,
     adequacy_evidence,
+    floor_with_speed,
 )
 from pipeline.diagnose.analysis import WindowResiduals, independence, window_residuals
-from pipeline.diagnose.selection import Cause, Selection, SelectionStep, estimates_at_bound, forward_selection, score_fit
+from pipeline.diagnose.selection import (Cause, CrossValidation, Selection, SelectionStep, estimates_at_bound,
+                                        forward_selection, score_fit)
 from pipeline.diagnose.structure import LogWindows, StructureIdentification, identify_structure
 from pipeline.mission_data import MissionData, mission_data
 from pipeline.structure_settings import StructureSettings, load_structure_settings
@@ -144,12 +146,20 @@ def _calibrate(vehicle: VehicleConfig, data: MissionData, windows: WindowSelecti
     if not windows.heldout_starts.size:
         return _Calibrated(vehicle, selection, None, None, ("no window held out: adequacy cannot be shown",))
     problem = WindowProblem(vehicle, data, windows.heldout_starts, windows.length, EXTENSION_NAMES, settings)
-    heldout = window_residuals(problem, _values(problem, selection.final.fit.extensions()))
+    values = _values(problem, selection.final.fit.extensions())
     bounded = [c.name for c in selection.at_bound]
     bounded += [e.name for e in identified.estimates if e.at_bound] if identified is not None else []
-    evidence = adequacy_evidence(heldout, data.noise_pitch, selection.final.cv, tuple(bounded),
-                                 structure.adequacy.ljung_box_lags)
+    heldout, evidence = _heldout_evidence(problem, values, selection.final.cv, tuple(bounded), structure)
     return _Calibrated(vehicle, selection, heldout, evidence, evidence.failures(structure.adequacy))
+
+
+def _heldout_evidence(heldout_problem: WindowProblem, values: np.ndarray, cv: CrossValidation, bounded: tuple[str, ...],
+                      structure: StructureSettings) -> tuple[WindowResiduals, AdequacyEvidence]:
+    """The held-out residuals of the model at ``values`` (``EXTENSION_NAMES`` order) and its adequacy evidence."""
+    heldout = window_residuals(heldout_problem, values)
+    floor = floor_with_speed(heldout_problem, values, structure.adequacy.speed_floor_draws)
+    return heldout, adequacy_evidence(heldout, heldout_problem.data, floor, cv, bounded,
+                                      structure.adequacy.ljung_box_lags)
 
 
 def _screen(vehicle: VehicleConfig, prepared: "PreparedLog", settings: CalibrationSettings,
@@ -166,13 +176,12 @@ def _screen(vehicle: VehicleConfig, prepared: "PreparedLog", settings: Calibrati
     problem = WindowProblem(vehicle, data, sub.starts, sub.length, EXTENSION_NAMES, settings)
     result = fit(problem, starts=structure.adequacy.screen_starts)
     heldout_problem = WindowProblem(vehicle, data, windows.heldout_starts, windows.length, EXTENSION_NAMES, settings)
-    heldout = window_residuals(heldout_problem, result.values)
     # A bound that is the extension's neutral value (no backlash, no lag) is where an unused extension rests.
     resting = np.abs(result.values - problem.neutral) <= problem.steps
     bounded = tuple(n for n, b, r in zip(problem.names, estimates_at_bound(problem, result.values), resting)
                     if b and not r)
-    evidence = adequacy_evidence(heldout, data.noise_pitch, score_fit(problem, result).cv, bounded,
-                                 structure.adequacy.ljung_box_lags)
+    heldout, evidence = _heldout_evidence(heldout_problem, result.values, score_fit(problem, result).cv, bounded,
+                                          structure)
     if evidence.rmse_to_noise <= structure.adequacy.decisive_rmse_to_noise:
         return None
     failed = evidence.failures(structure.adequacy)

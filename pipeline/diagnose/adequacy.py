@@ -10,7 +10,8 @@ system identification toolboxes, L. Ljung, *System Identification: Theory for th
   so the p-value from χ² is reported but the threshold is on Q per lag, calibrated on synthesised missions
   whose model is correct (``configs/structure.yaml``, with the evidence);
 - held-out pitch RMSE against the log's own noise floor (the pitch noise estimated from its second
-  differences, `pipeline.calibrate.mission_data`);
+  differences, `pipeline.calibrate.mission_data`), and against the floor with the logged speed's noise too
+  (`floor_with_speed`): the speed is forced, so its noise moves the simulated pitch of a correct model;
 - estimates at a bound: the catalogue has run out of room;
 - cross-validated against in-sample pitch RMSE of the fitted windows: a model the windows disagree on.
 
@@ -24,8 +25,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-from pipeline.diagnose.analysis import WindowResiduals
+from pipeline.calibrate import WindowProblem
+from pipeline.diagnose.analysis import WindowResiduals, window_residuals
 from pipeline.diagnose.selection import CrossValidation
+from pipeline.mission_data import MissionData, smooth_ignoring_gaps, with_speed_offset
 from pipeline.structure_settings import AdequacySettings
 
 ADEQUATE, STRUCTURE_IDENTIFIED, INADEQUATE = "adequate", "structure identified", "inadequate"
@@ -43,9 +46,40 @@ def ljung_box(residual: np.ndarray, lags: int) -> tuple[float, float]:
     return q, float(stats.chi2.sf(q, lags))
 
 
+def floor_with_speed(problem: WindowProblem, values: np.ndarray, draws: int) -> float:
+    """The held-out pitch RMSE [rad] a correct model would leave on these windows: the pitch noise and the
+    pitch error that the logged speed's noise makes through the forced speed, root-sum-squared.
+
+    The second is the errors-in-variables part of the floor, found by propagation (Monte Carlo): ``draws``
+    realisations of white noise of the log's speed noise (``data.noise_speed``), smoothed as the forced speed
+    is (``inputs.speed_smoothing_s``), are added to the forced speed and its thrust, and the RMS change of the
+    windows' pitch residual (`window_residuals` of ``problem``, held-out windows with every extension named, at
+    ``values``; free initial states as fitted) is taken. The draws come from a fixed generator, so one log always
+    gets one floor. On three first-plant missions diagnosed with the model that flew them, the held-out RMSE was
+    0.98-1.22 times this floor and 4.7-7.3 times the pitch noise alone (speed noise 0.1 m/s at 2.5 Hz, smoothed
+    over 10 s); with that noise left out of the synthesis, 1.2-2.2 times the pitch noise."""
+    data, vehicle = problem.data, problem.vehicle
+    if data.noise_speed <= 0.0 or draws <= 0 or not problem.windows:
+        return data.noise_pitch
+    nominal = window_residuals(problem, values).pitch
+    smoothing = max(1, int(round(problem.settings.inputs.speed_smoothing_s / data.controls.dt)))
+    rng = np.random.default_rng(0)
+    changes = []
+    for _ in range(draws):
+        offset = smooth_ignoring_gaps(rng.normal(0.0, data.noise_speed, data.measured.shape[0]), smoothing)
+        perturbed = with_speed_offset(data, vehicle, offset)
+        again = WindowProblem(vehicle, perturbed, problem.starts, problem.length, problem.extension_names,
+                              problem.settings, base=problem.base, coefficients=problem.coefficients)
+        changes.append(float(np.mean((window_residuals(again, values).pitch - nominal) ** 2)))
+    return math.sqrt(data.noise_pitch ** 2 + float(np.mean(changes)))
+
+
 @dataclass(frozen=True)
 class AdequacyEvidence:
-    """What the verdict rests on (units in the names; Q per lag is Q / lags, median over held-out windows)."""
+    """What the verdict rests on (units in the names; Q per lag is Q / lags, median over held-out windows).
+
+    ``floor_with_speed_deg`` (`floor_with_speed`) is reported beside the pitch noise floor; the RMSE check of
+    the verdict is still on the pitch noise floor, with the threshold calibrated there."""
 
     ljung_box_p: float
     ljung_box_q_per_lag: float
@@ -54,10 +88,16 @@ class AdequacyEvidence:
     at_bound: tuple[str, ...]
     cv_pitch_rmse_deg: float
     in_sample_pitch_rmse_deg: float
+    floor_with_speed_deg: float
+    speed_noise_m_s: float
 
     @property
     def rmse_to_noise(self) -> float:
         return self.heldout_pitch_rmse_deg / self.noise_floor_deg
+
+    @property
+    def rmse_to_floor_with_speed(self) -> float:
+        return self.heldout_pitch_rmse_deg / self.floor_with_speed_deg
 
     @property
     def cv_to_in_sample(self) -> float:
@@ -82,22 +122,25 @@ class AdequacyEvidence:
     def as_json(self) -> dict:
         return {"ljung_box_p": self.ljung_box_p, "ljung_box_q_per_lag": self.ljung_box_q_per_lag,
                 "heldout_pitch_rmse_deg": self.heldout_pitch_rmse_deg, "noise_floor_deg": self.noise_floor_deg,
-                "rmse_to_noise": self.rmse_to_noise, "at_bound": list(self.at_bound),
+                "rmse_to_noise": self.rmse_to_noise, "noise_floor_with_speed_deg": self.floor_with_speed_deg,
+                "rmse_to_floor_with_speed": self.rmse_to_floor_with_speed,
+                "speed_noise_m_s": self.speed_noise_m_s, "at_bound": list(self.at_bound),
                 "cv_pitch_rmse_deg": self.cv_pitch_rmse_deg, "in_sample_pitch_rmse_deg": self.in_sample_pitch_rmse_deg,
                 "cv_to_in_sample": self.cv_to_in_sample}
 
 
-def adequacy_evidence(heldout: WindowResiduals, noise_pitch: float, cv: CrossValidation, at_bound: tuple[str, ...],
-                      lags: int) -> AdequacyEvidence:
+def adequacy_evidence(heldout: WindowResiduals, data: MissionData, floor: float, cv: CrossValidation,
+                      at_bound: tuple[str, ...], lags: int) -> AdequacyEvidence:
     """The evidence from a calibrated model's held-out residuals and its fit's cross-validation.
 
-    ``noise_pitch`` [rad] is the log's pitch noise floor.
+    ``data`` gives the log's pitch noise floor and speed noise, ``floor`` [rad] is the floor with the speed's
+    noise (`floor_with_speed`).
     """
     tests = [ljung_box(r, lags) for r in heldout.pitch]
     q = float(np.median([t[0] for t in tests])) / lags if tests else 0.0
     p = float(np.median([t[1] for t in tests])) if tests else 1.0
-    return AdequacyEvidence(p, q, heldout.pitch_rmse_deg, math.degrees(noise_pitch), at_bound,
-                            cv.pitch_rmse_deg, cv.in_sample_pitch_rmse_deg)
+    return AdequacyEvidence(p, q, heldout.pitch_rmse_deg, math.degrees(data.noise_pitch), at_bound,
+                            cv.pitch_rmse_deg, cv.in_sample_pitch_rmse_deg, math.degrees(floor), data.noise_speed)
 
 
 @dataclass(frozen=True)

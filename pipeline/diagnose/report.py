@@ -86,7 +86,11 @@ def markdown(diagnosis: "Diagnosis", figures: dict[str, str]) -> str:
     evidence = [e for e in (diagnosis.adequacy.before_structure, diagnosis.adequacy.evidence) if e is not None]
     for key, label in (("ljung_box_q_per_lag", "Ljung-Box Q per lag (held out)"), ("ljung_box_p", "Ljung-Box p"),
                        ("heldout_pitch_rmse_deg", "held-out pitch RMSE [deg]"), ("noise_floor_deg", "noise floor [deg]"),
-                       ("rmse_to_noise", "RMSE / noise floor"), ("cv_to_in_sample", "CV / in-sample RMSE"),
+                       ("rmse_to_noise", "RMSE / noise floor"),
+                       ("speed_noise_m_s", "logged speed's noise [m/s]"),
+                       ("noise_floor_with_speed_deg", "floor with the speed's noise [deg]"),
+                       ("rmse_to_floor_with_speed", "RMSE / floor with the speed's noise"),
+                       ("cv_to_in_sample", "CV / in-sample RMSE"),
                        ("at_bound", "estimates at a bound")):
         cells = [", ".join(e.as_json()[key]) or "none" if key == "at_bound" else f"{e.as_json()[key]:.3g}" for e in evidence]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")

@@ -14,6 +14,7 @@ import pytest
 import yaml
 
 from pipeline.cli import main
+from pipeline.synth import load_synth_settings
 from pipeline.synth.second_plant import default_plant_path, load_plant_config
 from pipeline.synth.second_plant_mission import synthesise_second_plant_mission
 
@@ -60,3 +61,12 @@ def test_a_rigid_hull_in_water_of_one_density_gets_no_depth_term(identified):
     prior_sd = volume_per_depth["prior"]["sd"]
     assert abs(volume_per_depth["estimate"]) < 0.2 * prior_sd and volume_per_depth["unit"] == "m3/m", context
     assert result["heldout"]["pitch_rmse_deg_after"] < 0.05 * result["heldout"]["pitch_rmse_deg_before"], context
+
+
+def test_the_floor_counts_the_speed_sensors_noise_of_a_plant_it_did_not_model(identified):
+    """The logged speed's noise is estimated from the log as the synthesiser's sensor has it (the truth, read
+    here from configs/synth.yaml), and it raises the floor the held-out RMSE is judged against."""
+    _, result, _, context = identified
+    evidence = result["adequacy"]["evidence"]
+    assert evidence["speed_noise_m_s"] == pytest.approx(load_synth_settings().flight.noise.speed, rel=0.15), context
+    assert evidence["noise_floor_with_speed_deg"] > 1.2 * evidence["noise_floor_deg"], f"{context}: {evidence}"
