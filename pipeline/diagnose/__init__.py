@@ -19,6 +19,7 @@ A log whose vehicle file's model is adequate is diagnosed exactly as on its own 
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
@@ -149,17 +150,17 @@ def _calibrate(vehicle: VehicleConfig, data: MissionData, windows: WindowSelecti
     values = _values(problem, selection.final.fit.extensions())
     bounded = [c.name for c in selection.at_bound]
     bounded += [e.name for e in identified.estimates if e.at_bound] if identified is not None else []
-    heldout, evidence = _heldout_evidence(problem, values, selection.final.cv, tuple(bounded), structure)
+    heldout = window_residuals(problem, values)
+    evidence = _heldout_evidence(problem, values, heldout, selection.final.cv, tuple(bounded), structure)
     return _Calibrated(vehicle, selection, heldout, evidence, evidence.failures(structure.adequacy))
 
 
-def _heldout_evidence(heldout_problem: WindowProblem, values: np.ndarray, cv: CrossValidation, bounded: tuple[str, ...],
-                      structure: StructureSettings) -> tuple[WindowResiduals, AdequacyEvidence]:
-    """The held-out residuals of the model at ``values`` (``EXTENSION_NAMES`` order) and its adequacy evidence."""
-    heldout = window_residuals(heldout_problem, values)
+def _heldout_evidence(heldout_problem: WindowProblem, values: np.ndarray, heldout: WindowResiduals,
+                      cv: CrossValidation, bounded: tuple[str, ...], structure: StructureSettings) -> AdequacyEvidence:
+    """The adequacy evidence of the model at ``values`` (``EXTENSION_NAMES`` order) with its ``heldout``
+    residuals on ``heldout_problem``'s windows."""
     floor = floor_with_speed(heldout_problem, values, structure.adequacy.speed_floor_draws)
-    return heldout, adequacy_evidence(heldout, heldout_problem.data, floor, cv, bounded,
-                                      structure.adequacy.ljung_box_lags)
+    return adequacy_evidence(heldout, heldout_problem.data, floor, cv, bounded, structure.adequacy.ljung_box_lags)
 
 
 def _screen(vehicle: VehicleConfig, prepared: "PreparedLog", settings: CalibrationSettings,
@@ -176,14 +177,15 @@ def _screen(vehicle: VehicleConfig, prepared: "PreparedLog", settings: Calibrati
     problem = WindowProblem(vehicle, data, sub.starts, sub.length, EXTENSION_NAMES, settings)
     result = fit(problem, starts=structure.adequacy.screen_starts)
     heldout_problem = WindowProblem(vehicle, data, windows.heldout_starts, windows.length, EXTENSION_NAMES, settings)
+    heldout = window_residuals(heldout_problem, result.values)
+    if heldout.pitch_rmse_deg / math.degrees(data.noise_pitch) <= structure.adequacy.decisive_rmse_to_noise:
+        return None  # decided on the pitch noise alone: the rest of the evidence is not needed
     # A bound that is the extension's neutral value (no backlash, no lag) is where an unused extension rests.
     resting = np.abs(result.values - problem.neutral) <= problem.steps
     bounded = tuple(n for n, b, r in zip(problem.names, estimates_at_bound(problem, result.values), resting)
                     if b and not r)
-    heldout, evidence = _heldout_evidence(heldout_problem, result.values, score_fit(problem, result).cv, bounded,
-                                          structure)
-    if evidence.rmse_to_noise <= structure.adequacy.decisive_rmse_to_noise:
-        return None
+    evidence = _heldout_evidence(heldout_problem, result.values, heldout, score_fit(problem, result).cv, bounded,
+                                 structure)
     failed = evidence.failures(structure.adequacy)
     return _Calibrated(vehicle, None, heldout, evidence, failed,
                        f"screen: every extension fitted at once on {sub.starts.size} windows, held-out RMSE "
