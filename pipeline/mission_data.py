@@ -135,8 +135,7 @@ def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: Calibr
     measured = np.zeros((n, len(STATE_NAMES)))
     for name in ("u", "p", "q", "r", "z", "phi", "theta", "psi"):
         measured[:, STATE_INDEX[name]] = fill(column(state, name))
-    smoothing = max(1, int(round(settings.inputs.speed_smoothing_s / dt)))
-    measured[:, U] = fill(smooth_ignoring_gaps(column(state, "u"), smoothing))
+    measured[:, U] = fill(smooth_forced_speed(column(state, "u"), settings, dt))
     depth_rate = column(state, "depth_rate")
     cos_term = np.cos(measured[:, THETA]) * np.cos(measured[:, PHI])
     heave = (depth_rate + measured[:, U] * np.sin(measured[:, THETA])) / cos_term
@@ -169,6 +168,12 @@ def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: Calibr
                        _noise_sd(theta_obs, math.radians(floor.pitch_deg)),
                        _noise_sd(np.where(valid, depth_rate, np.nan), floor.depth_rate_m_s), exclusions,
                        _noise_sd(np.where(valid, column(state, "u"), np.nan), 0.0))
+
+
+def smooth_forced_speed(speed: np.ndarray, settings: CalibrationSettings, dt: float) -> np.ndarray:
+    """The logged ``speed`` [m/s] on a grid of step ``dt`` [s] as it is forced: a centred moving average over
+    ``inputs.speed_smoothing_s`` of its finite samples (`smooth_ignoring_gaps`)."""
+    return smooth_ignoring_gaps(speed, max(1, int(round(settings.inputs.speed_smoothing_s / dt))))
 
 
 def _thrust(vehicle: VehicleConfig, speed: np.ndarray) -> np.ndarray:

@@ -159,7 +159,7 @@ def _heldout_evidence(heldout_problem: WindowProblem, values: np.ndarray, heldou
                       cv: CrossValidation, bounded: tuple[str, ...], structure: StructureSettings) -> AdequacyEvidence:
     """The adequacy evidence of the model at ``values`` (``EXTENSION_NAMES`` order) with its ``heldout``
     residuals on ``heldout_problem``'s windows."""
-    floor = floor_with_speed(heldout_problem, values, structure.adequacy.speed_floor_draws)
+    floor = floor_with_speed(heldout_problem, values, heldout, structure.adequacy.speed_floor_draws)
     return adequacy_evidence(heldout, heldout_problem.data, floor, cv, bounded, structure.adequacy.ljung_box_lags)
 
 

@@ -28,7 +28,7 @@ from scipy import stats
 from pipeline.calibrate import WindowProblem
 from pipeline.diagnose.analysis import WindowResiduals, window_residuals
 from pipeline.diagnose.selection import CrossValidation
-from pipeline.mission_data import MissionData, smooth_ignoring_gaps, with_speed_offset
+from pipeline.mission_data import MissionData, smooth_forced_speed, with_speed_offset
 from pipeline.structure_settings import AdequacySettings
 
 ADEQUATE, STRUCTURE_IDENTIFIED, INADEQUATE = "adequate", "structure identified", "inadequate"
@@ -46,31 +46,30 @@ def ljung_box(residual: np.ndarray, lags: int) -> tuple[float, float]:
     return q, float(stats.chi2.sf(q, lags))
 
 
-def floor_with_speed(problem: WindowProblem, values: np.ndarray, draws: int) -> float:
+def floor_with_speed(problem: WindowProblem, values: np.ndarray, nominal: WindowResiduals, draws: int) -> float:
     """The held-out pitch RMSE [rad] a correct model would leave on these windows: the pitch noise and the
     pitch error that the logged speed's noise makes through the forced speed, root-sum-squared.
 
     The second is the errors-in-variables part of the floor, found by propagation (Monte Carlo): ``draws``
     realisations of white noise of the log's speed noise (``data.noise_speed``), smoothed as the forced speed
-    is (``inputs.speed_smoothing_s``), are added to the forced speed and its thrust, and the RMS change of the
-    windows' pitch residual (`window_residuals` of ``problem``, held-out windows with every extension named, at
-    ``values``; free initial states as fitted) is taken. The draws come from a fixed generator, so one log always
+    is (`pipeline.mission_data.smooth_forced_speed`), are added to the forced speed and its thrust, and the RMS
+    change of the windows' pitch residual from ``nominal`` (`window_residuals` of ``problem``, held-out windows
+    with every extension named, at ``values``; free initial states as fitted) is taken. The draws come from a fixed generator, so one log always
     gets one floor. On three first-plant missions diagnosed with the model that flew them, the held-out RMSE was
     0.98-1.22 times this floor and 4.7-7.3 times the pitch noise alone (speed noise 0.1 m/s at 2.5 Hz, smoothed
     over 10 s); with that noise left out of the synthesis, 1.2-2.2 times the pitch noise."""
     data, vehicle = problem.data, problem.vehicle
     if data.noise_speed <= 0.0 or draws <= 0 or not problem.windows:
         return data.noise_pitch
-    nominal = window_residuals(problem, values).pitch
-    smoothing = max(1, int(round(problem.settings.inputs.speed_smoothing_s / data.controls.dt)))
     rng = np.random.default_rng(0)
     changes = []
     for _ in range(draws):
-        offset = smooth_ignoring_gaps(rng.normal(0.0, data.noise_speed, data.measured.shape[0]), smoothing)
+        offset = smooth_forced_speed(rng.normal(0.0, data.noise_speed, data.measured.shape[0]), problem.settings,
+                                     data.controls.dt)
         perturbed = with_speed_offset(data, vehicle, offset)
         again = WindowProblem(vehicle, perturbed, problem.starts, problem.length, problem.extension_names,
                               problem.settings, base=problem.base, coefficients=problem.coefficients)
-        changes.append(float(np.mean((window_residuals(again, values).pitch - nominal) ** 2)))
+        changes.append(float(np.mean((window_residuals(again, values).pitch - nominal.pitch) ** 2)))
     return math.sqrt(data.noise_pitch ** 2 + float(np.mean(changes)))
 
 

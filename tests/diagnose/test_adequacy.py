@@ -34,9 +34,9 @@ def test_first_plant_mission_is_adequate_and_its_structure_is_left_alone(tethys,
 
 def test_the_floor_with_the_speeds_noise_is_what_a_correct_model_leaves(tethys):
     """A yo-yo flown open loop by the fitted model itself, its logged speed given white noise of a drawn size:
-    the correct model's held-out pitch RMSE is far above the pitch noise and within a quarter of the floor that
-    adds the speed's noise, as far as one log's realisation of that noise allows (over 8 seeds of 3 h: 0.85-1.13
-    times it); with the exact speed the floor is the pitch noise."""
+    the correct model's held-out pitch RMSE is far above the pitch noise and close to the floor that adds the
+    speed's noise, as close as one log's realisation of that noise allows (over 8 seeds of 3 h: 0.85-1.13 times
+    it, so 0.7-1.4 is asked); with the exact speed the floor is the pitch noise."""
     settings, draws = load_calibration_settings(), load_structure_settings().adequacy.speed_floor_draws
     rng = np.random.default_rng(BASE_SEED + 303)
     speed_noise = float(rng.uniform(0.05, 0.15))
@@ -48,8 +48,9 @@ def test_the_floor_with_the_speeds_noise_is_what_a_correct_model_leaves(tethys):
         data = mission_data(replace(tables, state=state), tethys, settings)
         windows = select_windows(data, settings)
         problem = WindowProblem(tethys, data, windows.heldout_starts, windows.length, EXTENSION_NAMES, settings)
-        rmse = window_residuals(problem, problem.neutral).pitch_rmse_deg
-        floors[name] = (data, rmse, np.degrees(floor_with_speed(problem, problem.neutral, draws)))
+        heldout = window_residuals(problem, problem.neutral)
+        floors[name] = (data, heldout.pitch_rmse_deg, np.degrees(floor_with_speed(problem, problem.neutral, heldout,
+                                                                                   draws)))
     exact, exact_rmse, exact_floor = floors["exact"]
     assert exact_floor == pytest.approx(np.degrees(exact.noise_pitch), rel=0.01), context
     noisy, rmse, floor = floors["noisy"]
