@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Sequence
 
 from pipeline.errors import LrauvFddError, SimulationError
-from pipeline.package import package_version
+from pipeline.package import code_version, package_version
 from pipeline.vehicle.config import default_vehicle_path, load_vehicle_config
 from pipeline.vehicle.extensions import CATALOGUE, ModelExtensions
 
@@ -133,7 +133,7 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
         paths[prepared.data.mission] = str(path)
     for vehicle, prepared in groups.values():
         try:
-            diagnosed = calibrate_together(prepared, vehicle, settings, code_version=package_version())
+            diagnosed = calibrate_together(prepared, vehicle, settings, code_version=code_version())
         except LrauvFddError as exc:
             print(f"lrauv-fdd: error: {exc}", file=sys.stderr)
             failed += len(prepared)

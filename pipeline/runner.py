@@ -63,7 +63,7 @@ from pipeline.classify.settings import ClassifierSettings, load_classifier_setti
 from pipeline.diagnose import Diagnosis, PreparedLog, diagnose_prepared, prepare_log, vehicle_structure
 from pipeline.diagnose.structure import write_identified_vehicle
 from pipeline.errors import ArchiveError, CalibrationError, LrauvFddError
-from pipeline.package import package_version
+from pipeline.package import code_version as current_code_version
 from pipeline.structure_settings import StructureSettings, default_structure_path
 from pipeline.vehicle.config import VehicleConfig, default_vehicle_path, load_vehicle_config, vehicle_for
 
@@ -153,12 +153,13 @@ def pooled_classifier(training: pd.DataFrame, indicator_set: str, settings: Clas
 # --- a whole archive -----------------------------------------------------------------------------------
 
 
-def calibration_key(tables: MissionTables, vehicle: VehicleConfig, settings_path: Path,
+def calibration_key(tables: MissionTables, vehicle: VehicleConfig, settings_path: Path, code_version: str,
                     excluded: np.ndarray | None = None) -> str:
-    """Hex key of what a calibration depends on: the tables' content but for the catalogue's labels, the
-    settings file, the structural catalogue and adequacy thresholds, the vehicle files, and the ``excluded``
-    samples when there are any (their key ends in ``-excluded``)."""
-    digest = hashlib.sha256()
+    """Hex key of what a calibration depends on: the code that computes it (``code_version``,
+    `pipeline.package.code_version`), the tables' content but for the catalogue's labels, the settings file,
+    the structural catalogue and adequacy thresholds, the vehicle files, and the ``excluded`` samples when
+    there are any (their key ends in ``-excluded``)."""
+    digest = hashlib.sha256(code_version.encode())
     for frame in (tables.state.drop(columns=list(CATALOGUE_COLUMNS), errors="ignore"), tables.control):
         digest.update(pd.util.hash_pandas_object(frame, index=True).to_numpy().tobytes())
     for path in (settings_path, default_structure_path(), *vehicle.files):
@@ -176,7 +177,7 @@ def cached_calibration(tables: MissionTables, vehicle: VehicleConfig, settings: 
     ``vehicle``; where ``vehicle`` derives from ``vehicle_file`` (`archive_vehicle`), the calibration is
     stored as one of ``vehicle_file`` (`Calibration.on_file`)."""
     mission = str(tables.metadata.get("mission_id", "mission"))
-    folder = cache_dir / mission / calibration_key(tables, vehicle, settings_path, excluded)
+    folder = cache_dir / mission / calibration_key(tables, vehicle, settings_path, code_version, excluded)
     path = folder / f"{mission}.calibration.yaml"
     if path.exists():
         return Calibration.read(path)
@@ -188,7 +189,7 @@ def cached_calibration(tables: MissionTables, vehicle: VehicleConfig, settings: 
 
 
 def archive_vehicle(missions: Sequence[MissionTables], vehicle: VehicleConfig, settings: CalibrationSettings,
-                    cache_dir: Path, *, settings_path: Path) -> Path | None:
+                    cache_dir: Path, *, settings_path: Path, code_version: str) -> Path | None:
     """The vehicle file with its structure identified from these missions' logs together
     (`pipeline.diagnose.vehicle_structure`), from the cache when its key matches; None where the vehicle
     file's model fits every log well enough to need none. A log without a window of normal flight is left
@@ -199,7 +200,7 @@ def archive_vehicle(missions: Sequence[MissionTables], vehicle: VehicleConfig, s
     hashes every mission's calibration key, so a new log or changed settings identify it again."""
     ordered = sorted(missions, key=lambda t: str(t.metadata.get("mission_id", "")))
     digest = hashlib.sha256()
-    for key in sorted(calibration_key(t, vehicle, settings_path) for t in ordered):
+    for key in sorted(calibration_key(t, vehicle, settings_path, code_version) for t in ordered):
         digest.update(key.encode())
     folder = cache_dir / vehicle.name / digest.hexdigest()[:16]
     identified, kept = folder / f"{vehicle.name}.identified.yaml", folder / "file-model-kept"
@@ -305,7 +306,7 @@ def one_line(exc: BaseException) -> str:
 
 def _archive_vehicles(ingested: Sequence[tuple[LogEntry, MissionTables]], default_vehicle: VehicleConfig,
                       settings: CalibrationSettings, cache_dir: Path, settings_path: Path,
-                      failed: list[dict[str, str]], bar: "_Progress"
+                      code_version: str, failed: list[dict[str, str]], bar: "_Progress"
                       ) -> tuple[dict[str, tuple[VehicleConfig, VehicleConfig | None]], dict[str, dict[str, Any]]]:
     """Every mission's vehicle for calibration: its vehicle file, or that file with the structure identified from
     all of the vehicle's missions in the archive (`archive_vehicle`), with the file it derives from (None for
@@ -321,7 +322,8 @@ def _archive_vehicles(ingested: Sequence[tuple[LogEntry, MissionTables]], defaul
     for vehicle, missions, tables in groups.values():
         chosen, summary = (vehicle, None), {"missions": len(missions), "identified": None}
         try:
-            identified = archive_vehicle(tables, vehicle, settings, cache_dir, settings_path=settings_path)
+            identified = archive_vehicle(tables, vehicle, settings, cache_dir, settings_path=settings_path,
+                                         code_version=code_version)
         except Exception as exc:  # noqa: BLE001 - the missions are still calibrated, on the vehicle file
             failed.append({"mission": vehicle.name, "stage": "vehicle structure", "error": one_line(exc)})
             bar.line(f"{vehicle.name}: vehicle structure FAILED: {one_line(exc)}")
@@ -381,7 +383,7 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
     settings_path = Path(calibration_settings) if calibration_settings else default_settings_path()
     calibration_settings_ = load_calibration_settings(settings_path)
     tracking_uri = tracking_uri or settings.tracking_uri()
-    code_version = package_version()
+    code_version = current_code_version()
     scan = scan_archive(root)
     bar = _Progress(len(scan.entries), progress)
     frames, vehicles, lost, compared, without_faults = [], {}, 0, [], []
@@ -403,7 +405,7 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
             continue
         ingested.append((entry, tables))
     mission_vehicles, structures = _archive_vehicles(ingested, default_vehicle, calibration_settings_,
-                                                     data_dir / "vehicles", settings_path, failed, bar)
+                                                     data_dir / "vehicles", settings_path, code_version, failed, bar)
     for entry, tables in ingested:
         mission_vehicle_, vehicle_file = mission_vehicles[entry.mission_id]
         try:
@@ -526,6 +528,6 @@ def score_log(log_path: str | Path, model_uri: str, *, vehicle: str | Path | Non
     if calibration is not None:
         model = Calibration.read(calibration)
     else:
-        _, model = calibrate(tables, mission_vehicle_, calibration_settings, code_version=package_version())
+        _, model = calibrate(tables, mission_vehicle_, calibration_settings, code_version=current_code_version())
     frame = residuals(tables, mission_vehicle_, model, calibration_settings, settings)
     return score_frame(frame, results, settings)
