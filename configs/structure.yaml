@@ -148,29 +148,33 @@ adequacy:                   # the verdict on a calibrated model (pipeline/diagno
   # Calibrated on 8 synthesised 3 h missions of the first plant (the fitted model's own equations, so the
   # model is correct): seeds 777000-777007 of configs/synth.yaml, half with one catalogue effect hidden
   # (drawn as in tests/diagnose/hidden.py), diagnosed with the default tethys.yaml. There, held-out
-  # Ljung-Box Q per lag was 73.5-86.6 (p < 1e-150 on every one: open-loop output-error residuals are never
-  # white), RMSE / noise floor 4.2-6.7 (the floor is the white part only) and CV / in-sample 1.000-1.0023.
-  # On the Gazebo testYoYoCircle CSVs with the same model: Q per lag 109, RMSE / noise 590, an extension at
-  # its bound. Thresholds sit above the correct-model range by a margin of about three of its s.d.
-  # A hidden 2.17 deg backlash (tests/diagnose/test_hidden_effects.py, seed 20261214, 4 h) left 11.3x: the
-  # catalogue's play operator is named right but fits that plant to 0.74 deg; 10x sent it to structural
-  # identification, which then misnamed it, so the RMSE threshold is 20x (still 30x below the Gazebo runs).
+  # Ljung-Box Q per lag was 73.5-86.8 (p < 1e-150 on every one: open-loop output-error residuals are never
+  # white) and CV / in-sample 1.000-1.0030. On the Gazebo testYoYoCircle CSVs with the same model: Q per lag
+  # 109, an extension at its bound. Those thresholds sit above the correct-model range by about three of its s.d.
   ljung_box_lags: 10        # lags (4 s at 0.4 s) of each held-out window's pitch residual
   max_ljung_box_q_per_lag: 100.0
-  max_rmse_to_noise: 20.0
+  # Held-out pitch RMSE against the floor with the logged speed's noise (floor_with_speed, below), what a correct
+  # model leaves: 1.08-1.32x on those missions where the catalogue holds the effect exactly (4.5-7.8x the pitch
+  # noise alone), 0.85-1.13x on open-loop yo-yos; 1.99x with a hidden 1.90 deg backlash and 1.52x with 2.17 deg
+  # (seed 20261214, 4 h; the catalogue's play operator is named right but fits that plant's backlash only so far).
+  # Sending such a log to structural identification misnames the backlash, so the threshold is twice the
+  # largest of these, 4x. (It was 20x the pitch noise alone, 1.3 deg on these missions; 4x the floor is 1.0-1.7 deg
+  # there, and on a log whose speed is exact, such as the Gazebo CSVs, 4x the pitch noise: 0.2 deg, not 1 deg.)
+  max_rmse_to_floor_with_speed: 4.0
   max_cv_to_in_sample: 1.05
   # Screen before forward selection: every extension fitted at once on the structural fit's windows. Only
-  # when its held-out RMSE exceeds this many times the noise floor is the file's model taken as decisively
-  # inadequate without the (slow) forward selection on it; every other log is diagnosed as on its own.
-  # 2.5x the adequacy threshold above, 4x the hidden-backlash case (11.3x); the Gazebo CSVs are at ~590x,
-  # a 6 h second-plant mission ~170x even after forward selection.
+  # when its held-out RMSE exceeds this many times the pitch noise floor (and the evidence fails the checks above)
+  # is the file's model taken as decisively inadequate without the (slow) forward selection on it; every other
+  # log is diagnosed as on its own. On the pitch noise alone, so the screen passes most logs before the floor
+  # with the speed's noise is computed: 50x is 2-3x the RMSE threshold above on those first-plant missions
+  # (4x a floor of 4-6x the pitch noise); the Gazebo CSVs are at ~590x, a 6 h second-plant mission ~170x even
+  # after forward selection.
   decisive_rmse_to_noise: 50.0
   # The screen's fit starts from neutral only: it decides nothing finer than 50x, and a local minimum could only
   # raise its RMSE. With 3 starts it was a fifth of a 6 h mission's diagnosis; on the shipped Gazebo CSVs and
   # 6 h second-plant missions one start gives the same decision (far above 50x).
   screen_starts: 1
   # The held-out pitch floor with the logged speed's noise (pipeline/diagnose/adequacy.py, floor_with_speed):
-  # realisations of that noise propagated through the forced speed. Reported beside the pitch noise floor; the
-  # RMSE check above stays on the pitch noise floor. 16 draws: the floor's own Monte Carlo spread is about
-  # 1/sqrt(2 x 16) = 18 % in variance, 9 % in RMSE.
+  # realisations of that noise propagated through the forced speed. 16 draws: the floor's own Monte Carlo
+  # spread is about 1/sqrt(2 x 16) = 18 % in variance, 9 % in RMSE.
   speed_floor_draws: 16

@@ -71,7 +71,7 @@ class AdequacySettings:
 
     ljung_box_lags: int
     max_ljung_box_q_per_lag: float
-    max_rmse_to_noise: float
+    max_rmse_to_floor_with_speed: float
     max_cv_to_in_sample: float
     decisive_rmse_to_noise: float
     screen_starts: int

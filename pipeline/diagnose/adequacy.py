@@ -9,8 +9,8 @@ system identification toolboxes, L. Ljung, *System Identification: Theory for th
   autocorrelated even for a correct model (smoothed forced speed, initial states, sub-sample controls),
   so the p-value from χ² is reported but the threshold is on Q per lag, calibrated on synthesised missions
   whose model is correct (``configs/structure.yaml``, with the evidence);
-- held-out pitch RMSE against the log's own noise floor (the pitch noise estimated from its second
-  differences, `pipeline.calibrate.mission_data`), and against the floor with the logged speed's noise too
+- held-out pitch RMSE against the log's own noise floor: the pitch noise estimated from its second
+  differences (`pipeline.calibrate.mission_data`) with the logged speed's noise propagated
   (`floor_with_speed`): the speed is forced, so its noise moves the simulated pitch of a correct model;
 - estimates at a bound: the catalogue has run out of room;
 - cross-validated against in-sample pitch RMSE of the fitted windows: a model the windows disagree on.
@@ -77,8 +77,8 @@ def floor_with_speed(problem: WindowProblem, values: np.ndarray, nominal: Window
 class AdequacyEvidence:
     """What the verdict rests on (units in the names; Q per lag is Q / lags, median over held-out windows).
 
-    ``floor_with_speed_deg`` (`floor_with_speed`) is reported beside the pitch noise floor; the RMSE check of
-    the verdict is still on the pitch noise floor, with the threshold calibrated there."""
+    The RMSE check is on ``floor_with_speed_deg`` (`floor_with_speed`); the pitch noise floor alone is
+    reported beside it."""
 
     ljung_box_p: float
     ljung_box_q_per_lag: float
@@ -108,9 +108,10 @@ class AdequacyEvidence:
         if self.ljung_box_q_per_lag > thresholds.max_ljung_box_q_per_lag:
             failed.append(f"held-out residual not white (Ljung-Box Q per lag {self.ljung_box_q_per_lag:.1f} > "
                           f"{thresholds.max_ljung_box_q_per_lag:g})")
-        if self.rmse_to_noise > thresholds.max_rmse_to_noise:
-            failed.append(f"held-out pitch RMSE {self.heldout_pitch_rmse_deg:.3g} deg is {self.rmse_to_noise:.1f}x "
-                          f"the log's noise floor (> {thresholds.max_rmse_to_noise:g}x)")
+        if self.rmse_to_floor_with_speed > thresholds.max_rmse_to_floor_with_speed:
+            failed.append(f"held-out pitch RMSE {self.heldout_pitch_rmse_deg:.3g} deg is "
+                          f"{self.rmse_to_floor_with_speed:.1f}x the log's noise floor of {self.floor_with_speed_deg:.3g}"
+                          f" deg (pitch and speed noise; > {thresholds.max_rmse_to_floor_with_speed:g}x)")
         if self.at_bound:
             failed.append(f"estimates at a bound: {', '.join(self.at_bound)}")
         if self.cv_to_in_sample > thresholds.max_cv_to_in_sample:

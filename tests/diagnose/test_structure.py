@@ -130,8 +130,8 @@ def test_bad_structure_catalogue_is_one_line(tmp_path):
 
 def test_a_typo_in_the_adequacy_thresholds_is_one_line(tmp_path):
     path = tmp_path / "structure.yaml"
-    path.write_text(default_structure_path().read_text().replace("max_rmse_to_noise:", "max_rmse_to_nois:"))
-    with pytest.raises(ConfigError, match=r"structure\.yaml: adequacy\.max_rmse_to_nois: unknown key") as info:
+    path.write_text(default_structure_path().read_text().replace("max_rmse_to_floor_with_speed:", "max_rmse_to_floor:"))
+    with pytest.raises(ConfigError, match=r"structure\.yaml: adequacy\.max_rmse_to_floor: unknown key") as info:
         load_structure_settings(path)
     assert "\n" not in str(info.value)
 
