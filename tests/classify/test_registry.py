@@ -11,7 +11,7 @@ from mlflow import MlflowClient
 
 from pipeline.classify import (evaluate_classifier, fit_classifier, load_classifier_settings, log_classifier,
                                training_set)
-from pipeline.package import package_version
+from pipeline.package import code_version
 
 
 def test_worse_refit_stays_challenger(evaluated, store_copy, tmp_path):
@@ -25,7 +25,7 @@ def test_worse_refit_stays_challenger(evaluated, store_copy, tmp_path):
     evaluation = evaluate_classifier(training, "simulated", worse)
     before = evaluated["result"]["classifiers"]["simulated"]
     run = log_classifier(fit, evaluation, tracking_uri=store_copy, experiment="lrauv-fault-detection",
-                         code_version=package_version(), params={"note": "deliberately worse"},
+                         code_version=code_version(), params={"note": "deliberately worse"},
                          figures_dir=tmp_path, settings=worse)
     assert evaluation.auc < before["auc"]
     assert not run.champion and run.champion_version_before == before["run"]["version"]
@@ -50,18 +50,18 @@ def test_an_identical_refit_registers_nothing_new_and_a_new_code_version_does(ev
     versions = len(client.search_model_versions(f"name = '{name}'"))
     runs = len(client.search_runs([before["experiment_id"]]))
 
-    def refit(code_version: str):
+    def refit(version: str):
         return log_classifier(fit_classifier(training, "simulated", settings),
                               evaluate_classifier(training, "simulated", settings), tracking_uri=store_copy,
-                              experiment="lrauv-fault-detection", code_version=code_version, params={},
+                              experiment="lrauv-fault-detection", code_version=version, params={},
                               figures_dir=tmp_path, settings=settings)
 
-    same = refit(package_version())
+    same = refit(code_version())  # the code version evaluate recorded
     assert same.reused and same.champion and same.version == before["version"] and same.run_id == before["run_id"]
     assert "identical refit: nothing registered" in same.role_text()
     assert len(client.search_model_versions(f"name = '{name}'")) == versions
     assert len(client.search_runs([before["experiment_id"]])) == runs
-    other = refit(package_version() + "+changed")
+    other = refit(code_version() + "+changed")
     assert not other.reused and other.champion and int(other.version) == versions + 1
     assert other.run_url_path.endswith(other.run_id) and other.model_uri == f"models:/{name}/{other.version}"
     assert client.get_run(other.run_id).data.params["training_digest"] == client.get_run(
