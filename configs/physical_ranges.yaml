@@ -37,3 +37,9 @@ ranges:
   buoyancy_volume:
     {min: 0.0, max: 0.001, unit: m3,
      source: "LRAUV buoyancy engine: neutral near 500 cc (tests/data/lrauv-app-csv); project choice: a position outside 0-1000 cc is not in cc"}
+  temperature:
+    {min: -2.5, max: 40.0, unit: degC,
+     source: "sea water: freezing near -1.9 degC at 35 PSS-78 (TEOS-10 Manual, 2010) to about 35 degC in the warmest seas; a margin each side"}
+  salinity:
+    {min: 0.0, max: 42.0, unit: "1e-3",
+     source: "practical salinity of the open ocean 32-38 PSS-78, up to about 41 in the Red Sea; 0 admits fresh water"}

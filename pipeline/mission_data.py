@@ -20,6 +20,7 @@ from pipeline.archive.grid import MissionTables
 from pipeline.calibration_settings import CalibrationSettings
 from pipeline.errors import CalibrationError
 from pipeline.jit import kernel
+from pipeline.seawater import in_situ_density
 from pipeline.simulate import ControlSeries
 from pipeline.vehicle.config import VehicleConfig
 from pipeline.vehicle.model import STATE_INDEX, STATE_NAMES, axial_drag_thrust
@@ -121,7 +122,8 @@ def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: Calibr
     windows, over ``initial_state_smoothing_s``. Thrust is the hull drag at
     that speed, the reference's propulsion model; the propeller torque
     acts while the propeller turns; the buoyancy engine enters relative to its median setting (a constant
-    departure from neutral is the ``buoyancy_offset`` extension).
+    departure from neutral is the ``buoyancy_offset`` extension), and so does the water's density where the
+    log has a CTD (`density_volume`).
     """
     state, control = tables.state, tables.control
     mission = str(tables.metadata.get("mission_id", "mission"))
@@ -147,6 +149,8 @@ def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: Calibr
     propeller = fill(column(control, "propeller_rate"))
     buoyancy = column(control, "buoyancy_volume")
     buoyancy = fill(buoyancy - np.nanmedian(buoyancy)) if np.isfinite(buoyancy).any() else np.zeros(n)
+    buoyancy = buoyancy + density_volume(vehicle, column(state, "temperature"), column(state, "salinity"),
+                                         measured[:, Z])
     controls = ControlSeries(dt, fill(column(control, "elevator")), fill(column(control, "rudder")),
                              _thrust(vehicle, measured[:, U]),
                              np.where(np.abs(propeller) > 0, vc.propeller_torque, 0.0),
@@ -168,6 +172,23 @@ def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: Calibr
                        _noise_sd(theta_obs, math.radians(floor.pitch_deg)),
                        _noise_sd(np.where(valid, depth_rate, np.nan), floor.depth_rate_m_s), exclusions,
                        _noise_sd(np.where(valid, column(state, "u"), np.nan), 0.0))
+
+
+def density_volume(vehicle: VehicleConfig, temperature_c: np.ndarray, practical_salinity: np.ndarray,
+                   depth_m: np.ndarray) -> np.ndarray:
+    """The buoyancy of the water's changing density as a volume [m³], relative to the log's median density:
+    V (ρ − median ρ) / ρ_file, so that ρ_file g (V + this) = g V (ρ_file + ρ − median ρ) in Eq. 2.3's buoyancy.
+
+    ρ is the in-situ density from the CTD (`pipeline.seawater.in_situ_density`); zero where the log has no CTD
+    or a sample is missing. A pycnocline of 1.5 kg/m³ moves a Tethys's buoyancy by 0.2 kg, as much as the
+    catalogue's buoyancy offsets; a constant density is a constant buoyancy, the ``buoyancy_offset``
+    extension's, hence the median."""
+    vc = vehicle.coefficients
+    density = in_situ_density(temperature_c, practical_salinity, depth_m, vc.rho, vc.g)
+    if not np.isfinite(density).any():
+        return np.zeros(density.shape)
+    change = vc.volume * (density - np.nanmedian(density)) / vc.rho
+    return np.where(np.isfinite(change), change, 0.0)
 
 
 def smooth_forced_speed(speed: np.ndarray, settings: CalibrationSettings, dt: float) -> np.ndarray:

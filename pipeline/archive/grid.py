@@ -31,9 +31,11 @@ TIME_UNITS = "seconds since 1970-01-01T00:00:00Z"
 
 STATE_UNITS: dict[str, str] = {
     "time": "s", "u": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s", "z": "m", "depth_rate": "m/s",
-    "phi": "rad", "theta": "rad", "psi": "rad",
+    "phi": "rad", "theta": "rad", "psi": "rad", "temperature": "degC", "salinity": "1e-3",
     "valid": "bool", "fault": "bool", "fault_kind": "text", "syslog_critical": "bool",
 }
+#: The water the vehicle is in (its CTD): NaN where not logged, never part of ``valid``.
+WATER_COLUMNS = ("temperature", "salinity")
 #: The fault catalogue's columns of the state table: labels for scoring, never read by calibration.
 CATALOGUE_COLUMNS = ("fault", "fault_kind")
 #: Control columns are named after the canonical variables: measured actuator states, then commands.
@@ -48,7 +50,7 @@ CONTROL_UNITS: dict[str, str] = {
     "valid": "bool",
 }
 _STATE_INPUTS = ("depth", "depth_rate", "pitch", "roll", "heading", "speed", "speed_cmd", "propeller_rate")
-_TABLE_INPUTS = frozenset(_STATE_INPUTS + CONTROL_MEASURED + CONTROL_COMMANDS)
+_TABLE_INPUTS = frozenset(_STATE_INPUTS + WATER_COLUMNS + CONTROL_MEASURED + CONTROL_COMMANDS)
 _HELD = frozenset({"vertical_mode"})  # integer modes: the last value holds until the next
 _CIRCULAR = frozenset({"heading"})  # unwrapped before interpolation so ±π crossings stay smooth
 
@@ -63,6 +65,8 @@ COLUMN_MEANINGS: dict[str, str] = {
     "phi": "roll angle, as the LRAUV logs it (0 where roll is not logged)",
     "theta": "pitch angle, positive nose up, as the LRAUV logs it",
     "psi": "heading, as the LRAUV logs it",
+    "temperature": "in-situ sea-water temperature (ITS-90) from the CTD; NaN where no CTD is logged",
+    "salinity": "practical salinity (PSS-78) from the CTD; NaN where no CTD is logged",
     "valid": "every measured column of the row is finite; command columns may still be NaN",
     "fault": "inside an interval of the fault catalogue (faults.csv) for this mission",
     "fault_kind": "the catalogued fault kind(s) there, ';'-separated; empty in normal flight",
@@ -255,14 +259,14 @@ def _state_columns(
     return columns, sources, missing, assumptions
 
 
-def _control_columns(
-    raw: RawLog, on_grid: Mapping[str, np.ndarray], n: int
+def _logged_columns(
+    raw: RawLog, on_grid: Mapping[str, np.ndarray], names: Sequence[str], n: int
 ) -> tuple[dict[str, np.ndarray], dict[str, str], list[str]]:
-    """Control columns (NaN when not logged), their sources and the missing columns."""
+    """Columns taken as logged (NaN when not logged), their sources and the missing columns."""
     columns: dict[str, np.ndarray] = {}
     sources: dict[str, str] = {}
     missing: list[str] = []
-    for name in CONTROL_MEASURED + CONTROL_COMMANDS:
+    for name in names:
         if name in on_grid:
             columns[name] = on_grid[name]
             sources[name] = _described(raw.series[name])
@@ -404,8 +408,14 @@ def build_tables(
     state_cols, state_sources, state_missing, assumptions = _state_columns(
         raw, on_grid, len(time), grid_s, speed_per_prop_rate
     )
-    control_cols, control_sources, control_missing = _control_columns(raw, on_grid, len(time))
+    control_cols, control_sources, control_missing = _logged_columns(
+        raw, on_grid, CONTROL_MEASURED + CONTROL_COMMANDS, len(time)
+    )
+    water_cols, water_sources, water_missing = _logged_columns(raw, on_grid, WATER_COLUMNS, len(time))
     state_valid = _all_finite(state_cols, [c for c in state_cols if c not in state_missing], len(time))
+    state_cols.update(water_cols)
+    state_sources.update(water_sources)
+    state_missing += water_missing
     control_valid = _all_finite(
         control_cols, [c for c in CONTROL_MEASURED if c not in control_missing], len(time)
     )

@@ -26,6 +26,8 @@ class Quantity(Enum):
     ANGULAR_RATE = "rad/s"
     VOLUME = "m3"
     DIMENSIONLESS = "1"
+    TEMPERATURE = "degC"  # sea-water temperature stays in Celsius, the unit of the equation of state
+    SALINITY = "1e-3"  # practical salinity (PSS-78), the CF unit of sea_water_salinity
 
 
 _DEGREE = math.pi / 180.0
@@ -61,6 +63,11 @@ UNIT_FACTORS: dict[Quantity, dict[str, float]] = {
         **dict.fromkeys(("m3", "m^3", "m**3", "cubic meter", "cubic metre"), 1.0),
         **dict.fromkeys(("cc", "ml", "cm3", "cm^3", "cm**3"), _CUBIC_CENTIMETRE),
     },
+    # Only Celsius spellings: a temperature in kelvin is an offset, not a factor, away.
+    Quantity.TEMPERATURE: dict.fromkeys(
+        ("degc", "deg_c", "deg c", "celsius", "degree_celsius", "degrees_celsius", "degree celsius", "°c"), 1.0
+    ),
+    Quantity.SALINITY: dict.fromkeys(("1e-3", "0.001", "psu", "pss-78", "pss78", "practical salinity"), 1.0),
     # Modes and counters: LRAUV writes no unit, or a placeholder such as "n/a" or "enum".
     Quantity.DIMENSIONLESS: dict.fromkeys(
         ("", "1", "n/a", "na", "none", "count", "enum", "bool", "boolean", "dimensionless"), 1.0
@@ -126,6 +133,11 @@ VARIABLES: tuple[VariableSpec, ...] = (
     ),
     VariableSpec("speed_cmd", Quantity.SPEED, ("SpeedControl/speedCmd",)),
     VariableSpec("vertical_mode", Quantity.DIMENSIONLESS, ("VerticalControl/verticalMode",)),
+    # The science CTD: Seabird on later LRAUVs, Neil Brown on early ones (auv-python's LRAUV readers).
+    VariableSpec("temperature", Quantity.TEMPERATURE,
+                 ("CTD_Seabird/sea_water_temperature", "CTD_NeilBrown/sea_water_temperature")),
+    VariableSpec("salinity", Quantity.SALINITY,
+                 ("CTD_Seabird/sea_water_salinity", "CTD_NeilBrown/sea_water_salinity")),
 )
 
 

@@ -36,7 +36,7 @@ def test_real_csv_gives_plausible_tables(path):
     assumptions = " ".join(meta["assumptions"])
     assert "speed_per_prop_rate" in assumptions and "roll not logged" in assumptions
     assert meta["sources"]["state"]["u"].startswith("platform_propeller_rotation_rate [rad/s] x ")
-    assert meta["missing_columns"]["state"] == ["psi", "p", "r"]
+    assert meta["missing_columns"]["state"] == ["psi", "p", "r", "temperature", "salinity"]  # no CTD in these runs
     assert meta["source"]["format"] == "csv"
     assert "SpeedControl.propOmegaAction" in meta["source"]["unused_columns"]
     assert meta["mission_id"] == f"unknown_{path.stem}" and meta["vehicle_known"] is False
