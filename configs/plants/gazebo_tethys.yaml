@@ -20,6 +20,7 @@ coefficients:
   density_bottom:     {value: 1025.75,     unit: kg/m3, source: "ours: below the pycnocline (sigma-t about 25.8); model.sdf's plugins use one density, 1025"}
   pycnocline_depth:   {value: 40.0,        unit: m,     source: "ours: centre of the tanh density step, inside the yo-yo envelope"}
   pycnocline_thickness: {value: 10.0,      unit: m,     source: "ours: half-width of the tanh density step"}
+  salinity:           {value: 33.6,        unit: "1e-3", source: "ours: practical salinity of Monterey Bay's upper 100 m (33.4-33.9, PSS-78), held through the column: its pycnocline is a thermocline, the temperature the CTD logs giving the density above by TEOS-10"}
 
   # --- mass properties (model.sdf.in links; the small fin, propeller and engine links carry '@neutral_buoyancy' collisions, so their weight and buoyancy cancel and they are left out) --
   hull_mass:          {value: 114.8364,    unit: kg,    source: "model.sdf.in base_link: '146.5671 subtracted by battery mass' (146.5671 - 31.7307)"}

@@ -54,6 +54,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple, Sequence
 
+import gsw
 import numpy as np
 
 from pipeline.errors import ConfigError, SimulationError
@@ -100,6 +101,7 @@ class PlantCoefficients(NamedTuple):
     density_bottom: float
     pycnocline_depth: float
     pycnocline_thickness: float
+    salinity: float
     hull_mass: float
     hull_x_g: float
     z_g: float
@@ -151,7 +153,7 @@ class PlantCoefficients(NamedTuple):
 
 COEFFICIENT_UNITS: dict[str, str] = {
     "g": "m/s2", "density_top": "kg/m3", "density_bottom": "kg/m3", "pycnocline_depth": "m",
-    "pycnocline_thickness": "m", "hull_mass": "kg", "hull_x_g": "m", "z_g": "m", "hull_inertia_xx": "kg*m2",
+    "pycnocline_thickness": "m", "salinity": "1e-3", "hull_mass": "kg", "hull_x_g": "m", "z_g": "m", "hull_inertia_xx": "kg*m2",
     "hull_inertia_yy": "kg*m2", "hull_inertia_zz": "kg*m2", "battery_mass": "kg", "battery_x": "m",
     "battery_inertia_xx": "kg*m2", "battery_inertia_yy": "kg*m2", "battery_inertia_zz": "kg*m2",
     "hull_volume": "m3", "engine_x": "m", "engine_neutral_volume": "m3", "added_mass_x": "kg",
@@ -323,6 +325,25 @@ def sea_water_density(pc: PlantCoefficients, depth: float) -> float:
     """ρ(z) [kg/m³]: a tanh step from ``density_top`` to ``density_bottom`` at the pycnocline."""
     step = 0.5 * (1.0 + math.tanh((depth - pc.pycnocline_depth) / pc.pycnocline_thickness))
     return pc.density_top + (pc.density_bottom - pc.density_top) * step
+
+
+PA_PER_DBAR = 1e4
+
+
+def ctd_readings(pc: PlantCoefficients, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """What the vehicle's CTD logs at true ``depth`` [m]: in-situ temperature [°C, ITS-90] and practical
+    salinity [PSS-78].
+
+    The water column holds ``salinity`` everywhere, so its pycnocline is a thermocline: the temperature is
+    the one at which TEOS-10 (``gsw``) gives the in-situ density `sea_water_density`, at the sea pressure of the
+    column above [dbar]. No sensor noise: a CTD's 0.002 °C moves ρ by 0.0005 kg/m³."""
+    depth = np.asarray(depth, dtype=float)
+    density = np.array([sea_water_density(pc, float(z)) for z in depth])
+    pressure = pc.g * depth * 0.5 * (pc.density_top + density) / PA_PER_DBAR  # trapezoid over the column
+    salinity = np.full(depth.shape, pc.salinity)
+    reference = gsw.SR_from_SP(salinity)
+    conservative = gsw.CT_from_rho(density, reference, pressure)[0]
+    return np.asarray(gsw.t_from_CT(reference, conservative, pressure), dtype=float), salinity
 
 
 @kernel

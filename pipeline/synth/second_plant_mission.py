@@ -26,8 +26,9 @@ from pipeline.archive.discover import SYSLOG_NAME
 from pipeline.synth.mission import TRUTH_FOLDER, SynthesisedMission, catalogue_rows, log_path, write_fault_catalogue
 from pipeline.synth.settings import SynthSettings, load_synth_settings
 from pipeline.synth.faults import EffectsRequest, FaultRequest, draw_hidden_effects, label_faults, schedule_faults
-from pipeline.synth.flight import draw_flight_plan
-from pipeline.synth.second_plant import PlantConfig, WaterColumn, draw_water_column, fly_second_plant, load_plant_config
+from pipeline.synth.flight import FlightRecord, draw_flight_plan
+from pipeline.synth.second_plant import (PlantConfig, WaterColumn, ctd_readings, draw_water_column, fly_second_plant,
+                                         load_plant_config)
 from pipeline.synth.sensor_log import draw_gaps, iso_utc, log_flight, syslog_lines, write_syslog
 from pipeline.vehicle.extensions import CATALOGUE
 
@@ -41,6 +42,16 @@ def _water_truth(water: WaterColumn) -> dict[str, Any]:
             "internal_wave_periods_s": (2.0 * math.pi / water.wave_frequency).tolist(),
             "internal_wave_phases_rad": water.wave_phase.tolist(), "internal_wave_mode_depth_m": water.mode_depth,
             "pitch_bias_deg": math.degrees(water.pitch_bias)}
+
+
+def ctd_variables(plant: PlantConfig, record: FlightRecord, start_s: float,
+                  stamps: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray, str]]:
+    """The science CTD's log (``CTD_Seabird``), sampled with the depth sensor at ``stamps`` [s since 1970]: the
+    water at the vehicle's true depth (`ctd_readings`)."""
+    flown = start_s + record.slow_step_s * np.arange(record.slow.shape[1])
+    temperature, salinity = ctd_readings(plant.coefficients, np.interp(stamps, flown, record.slow_column("z")))
+    return {"CTD_Seabird/sea_water_temperature": (stamps, temperature, "degC"),
+            "CTD_Seabird/sea_water_salinity": (stamps, salinity, "1e-3")}
 
 
 def synthesise_plant_mission(plant: PlantConfig, out_dir: str | Path, rng: np.random.Generator, *,
@@ -88,12 +99,13 @@ def synthesise_plant_mission(plant: PlantConfig, out_dir: str | Path, rng: np.ra
     labelled = label_faults(flown, record, settings.faults)
     gaps = draw_gaps(duration_s, settings.logging, labelled, local)
     log = log_flight(record, start_s, settings.flight, settings.logging, gaps, local)
+    variables = {**log.variables, **ctd_variables(plant, record, start_s, log.variables["depth"][0])}
     del record
 
     end_s = start_s + duration_s
     path = log_path(root, plant.vehicle, start_s, end_s, deployment)
     mission_id = f"{plant.vehicle}_{path.stem}"
-    write_lrauv_nc4(path, log.variables, attrs={"vehicle": plant.vehicle})
+    write_lrauv_nc4(path, variables, attrs={"vehicle": plant.vehicle})
     syslog = path.parent / SYSLOG_NAME
     write_syslog(syslog, syslog_lines(name, start_s, plan, labelled, settings.syslog))
     truth = root / TRUTH_FOLDER / f"{mission_id}.json"
