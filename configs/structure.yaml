@@ -111,6 +111,13 @@ fit:                        # the joint MAP fit (pipeline/diagnose/structure.py)
   split_windows: [3]        # a further start from a fit on every window cut in three (20 s multiple-shooting
                             # segments): from the file's model the full windows' cost has local minima (second-plant
                             # missions: 3.4e5 direct against 8.8e4 from this start, 1.6e7 against 3.5e4)
+  prior_draws: 2            # from one log, further starts: structure drawn within prior_draw_spread prior s.d. of
+  prior_draw_spread: 1.5    # the file's values (Sobol), each fitted on the split windows, then the full ones. With the
+                            # CTD's density (2 h second-plant missions, every disturbance): from the file's values and
+                            # the split start 4.2e5 and 4.3e5 (held out 0.67 deg, M_uw near its bound), from 3 of 4
+                            # draws 2.88e4 (0.25 deg); another mission 4.1e4 direct, 3.0e4 from 2 of 4 draws, the first
+                            # of them in both. Each draw costs about a fifth of a 6 h diagnosis (bench identify:
+                            # 26 s CPU without draws, 64 s with 4)
   xtol: 1.0e-8              # its step tolerance relative to |x|: coefficients of order 1e3 (Z_ww) sit beside
                             # x_G of order 1e-3 m, so the catalogue's coarser fit.xtol would stop x_G early
 

@@ -44,7 +44,9 @@ class StructureFitSettings:
     ``xtol``: its step tolerance relative to the size of the parameter vector; ``max_restarts``: the fit
     starts again from where it stopped, at most this many times, each restart kept only where it lowers the cost
     by more than the fraction ``restart_gain``; ``split_windows``: further starts, each from a fit on the windows cut into
-    this many pieces (`pipeline.diagnose.structure.identify_structure`).
+    this many pieces (`pipeline.diagnose.structure.identify_structure`); ``prior_draws``: further starts drawn
+    (Sobol, fixed) within ``prior_draw_spread`` prior standard deviations of the vehicle file's structure, each
+    fitted on the windows cut into the first of ``split_windows`` pieces, then on the full windows.
     """
 
     max_windows_per_log: int
@@ -54,6 +56,8 @@ class StructureFitSettings:
     max_restarts: int
     restart_gain: float
     split_windows: tuple[int, ...]
+    prior_draws: int
+    prior_draw_spread: float
 
 
 @dataclass(frozen=True)
@@ -163,6 +167,9 @@ def load_structure_settings(path: str | Path | None = None) -> StructureSettings
     _positive(path, "fit.max_logs_per_vehicle", fit.max_logs_per_vehicle)
     _positive(path, "fit.max_nfev", fit.max_nfev)
     _positive(path, "fit.restart_gain", fit.restart_gain)
+    _positive(path, "fit.prior_draw_spread", fit.prior_draw_spread)
+    if fit.prior_draws < 0:
+        raise ConfigError(path, f"fit.prior_draws: {fit.prior_draws}: expected 0 or more")
     if any(pieces < 2 for pieces in fit.split_windows):
         raise ConfigError(path, f"fit.split_windows: {list(fit.split_windows)}: every entry cuts a window in 2 or more")
     adequacy = typed_section(data, "adequacy", AdequacySettings, path)

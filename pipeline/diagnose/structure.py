@@ -43,6 +43,7 @@ from typing import Iterator, Mapping, Sequence
 
 import numpy as np
 import yaml
+from scipy.stats import qmc
 
 from pipeline.atomic import atomic_path
 from pipeline.calibrate import FitResult, FreeCoefficient, WindowProblem, fit
@@ -242,6 +243,23 @@ def _fit_with_restarts(problem: JointProblem, start: np.ndarray, settings: Struc
     return result
 
 
+def prior_draws(problem: JointProblem, count: int, settings: StructureFitSettings) -> list[np.ndarray]:
+    """``settings.prior_draws`` starting points: the first ``count`` parameters (the structure) drawn from a
+    scrambled Sobol sequence (fixed seed) uniformly within ``prior_draw_spread`` prior s.d. of the vehicle file's
+    values, kept a step inside the bounds; the per-log effects at neutral."""
+    if settings.prior_draws == 0:
+        return []
+    unit = qmc.Sobol(count, scramble=True, seed=0).random(settings.prior_draws)
+    low, high = problem.lower[:count] + problem.steps[:count], problem.upper[:count] - problem.steps[:count]
+    draws = []
+    for u in unit:
+        x = problem.neutral.copy()
+        x[:count] = np.clip(problem.neutral[:count] + (2.0 * u - 1.0) * settings.prior_draw_spread
+                            * problem.prior_sd[:count], low, high)
+        draws.append(x)
+    return draws
+
+
 def _split(log: LogWindows, pieces: int) -> LogWindows:
     """Every window of ``log`` cut into ``pieces`` consecutive shorter ones."""
     length = log.length // pieces
@@ -258,17 +276,24 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     So the fit runs from there and also from a fit on the same windows cut into ``fit.split_windows`` pieces
     each (shorter multiple-shooting segments stay near the data), and keeps the lower MAP cost on the full
     windows. On second-plant missions the split start ended at cost 8.8e4 against 3.4e5, and 3.5e4 against
-    1.6e7; where the direct one was lower (4.7e4 against 5.8e4) it is kept.
+    1.6e7; where the direct one was lower (4.7e4 against 5.8e4) it is kept. Both can still stop where the fit
+    pulled coefficients to their bounds, so from one log it also starts from ``fit.prior_draws`` structures drawn
+    about the file's (`prior_draws`), each through the split windows: on a 2 h second-plant mission with its CTD,
+    4.2e5 from the file's values (M_uw near a bound, held out 0.67 deg) and 2.88e4 from the first draw (0.25 deg).
+    Several logs given together are not started from draws: each would cost one more joint fit.
     """
     problem = JointProblem(vehicle, logs, settings, structure)
     result = _fit_with_restarts(problem, problem.neutral, structure.fit)
     burn_in = max(int(round(settings.windows.burn_in_s / log.data.controls.dt)) for log in logs)
-    for pieces in structure.fit.split_windows:
-        if min(log.length for log in logs) // pieces < 2 * burn_in:  # too little of each piece would be scored
-            continue
-        split = JointProblem(vehicle, [_split(log, pieces) for log in logs], settings, structure)
-        candidate = _fit_with_restarts(problem, _fit_with_restarts(split, split.neutral, structure.fit).values,
-                                       structure.fit)
+    splits = [JointProblem(vehicle, [_split(log, pieces) for log in logs], settings, structure)
+              for pieces in structure.fit.split_windows
+              if min(log.length for log in logs) // pieces >= 2 * burn_in]  # else too little of a piece is scored
+    starts = [(split, split.neutral) for split in splits]
+    if len(logs) == 1:  # several logs cost a joint fit per draw (12 one-hour logs: about 4 CPU minutes each)
+        starts += [(splits[0] if splits else problem, x) for x in prior_draws(problem, len(structure.coefficients),
+                                                                              structure.fit)]
+    for first, start in starts:
+        candidate = _fit_with_restarts(problem, _fit_with_restarts(first, start, structure.fit).values, structure.fit)
         result = candidate if candidate.cost < result.cost else result
     residual, jacobian = problem.residual_and_jacobian(result.values)
     posterior = _posterior(jacobian, problem.data_rows, problem.prior_sd)
