@@ -1,4 +1,4 @@
-"""Benchmarks: ``python -m pipeline.bench simulate|ingest|diagnose|identify|seeds``.
+"""Benchmarks: ``python -m pipeline.bench simulate|ingest|diagnose|identify|seeds|disturbances``.
 
 Prints figures and ratios measured in one run; the last line is one JSON object so that runs can be
 compared. Timings are wall-clock on whatever core the process gets; nothing here is a pass/fail test.
@@ -306,17 +306,58 @@ def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027) -> dict[s
             "rmse_within_1p5_noise": near_floor, "rmse_within_1p5_floor_with_speed": near_speed_floor, "missions": 2 * count, "seconds": round(time.perf_counter() - start, 1)}
 
 
+def bench_disturbances(hours: float = 2.0, count: int = 2, seed: int = 2029) -> dict[str, Any]:
+    """What keeps an identified second-plant model above its floor: effect-free missions with the plant's
+    disturbances switched on one at a time, all together, and the pycnocline with and without the log's CTD
+    (the CTD columns of the same tables emptied). Held-out pitch RMSE against the floor with the logged speed's
+    noise, per mission."""
+    from pipeline.calibration_settings import load_calibration_settings
+    from pipeline.diagnose import diagnose_missions
+    from pipeline.synth.second_plant import DISTURBANCES, write_plant_with
+    from pipeline.synth.second_plant_mission import synthesise_second_plant_mission
+
+    settings = load_calibration_settings()
+    seeds = [int(s) for s in np.random.default_rng(seed).integers(0, 2**31, size=count)]
+    cases = [("still water", frozenset(), True)] + [(f"{d} alone", frozenset({d}), True) for d in DISTURBANCES]
+    cases += [("pycnocline alone, CTD emptied", frozenset({"pycnocline"}), False),
+              ("all", frozenset(DISTURBANCES), True), ("all, CTD emptied", frozenset(DISTURBANCES), False)]
+    out: dict[str, list[float]] = {}
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        for case, (label, disturbances, ctd) in enumerate(cases):
+            ratios = []
+            folder = os.path.join(tmp, f"case{case}")
+            plant = write_plant_with(disturbances, os.path.join(tmp, f"plant{case}.yaml"))
+            for k, mission_seed in enumerate(seeds):
+                mission = synthesise_second_plant_mission(folder, duration_s=hours * 3600.0, seed=mission_seed,
+                                                          start_s=1.7e9 + 86400.0 * k, plant_file=plant)
+                vehicle, tables = _log_tables(str(mission.log_path))
+                if not ctd:
+                    tables.state["temperature"] = tables.state["salinity"] = math.nan
+                (diagnosis,) = diagnose_missions([tables], vehicle, settings)
+                evidence = diagnosis.as_json()["adequacy"]["evidence"]
+                ratios.append(round(evidence["rmse_to_floor_with_speed"], 3))
+                print(f"{label}: seed {mission_seed}, held-out {evidence['heldout_pitch_rmse_deg']:.3f} deg, "
+                      f"{evidence['rmse_to_floor_with_speed']:.2f}x the floor with the speed's noise "
+                      f"({evidence['noise_floor_with_speed_deg']:.3f} deg)", flush=True)
+            out[label] = ratios
+    for label, ratios in out.items():
+        print(f"{label:>32}: {', '.join(f'{r:.2f}' for r in ratios)}x the floor")
+    return {"hours": hours, "seeds": seeds, "rmse_to_floor_with_speed": out,
+            "seconds": round(time.perf_counter() - start, 1)}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m pipeline.bench")
-    parser.add_argument("which", choices=["simulate", "ingest", "diagnose", "identify", "seeds", "_plain", "_synth", "_synth2", "_ingest",
-                                          "_read"])
+    parser.add_argument("which", choices=["simulate", "ingest", "diagnose", "identify", "seeds", "disturbances", "_plain",
+                                          "_synth", "_synth2", "_ingest", "_read"])
     parser.add_argument("args", nargs="*")
     args = parser.parse_args(argv)
     internal = {"_plain": lambda a: _partial_run_seconds(float(a[0])), "_synth": lambda a: _synthesise(float(a[0]), a[1], a[2]),
                 "_synth2": lambda a: _synthesise_second_plant(float(a[0]), a[1], a[2]),
                 "_ingest": lambda a: _ingest(a[0], a[1]), "_read": lambda a: _read_only(a[0])}
     public = {"simulate": bench_simulate, "ingest": bench_ingest, "diagnose": bench_diagnose, "identify": bench_identify,
-              "seeds": bench_seeds}
+              "seeds": bench_seeds, "disturbances": bench_disturbances}
     result = internal[args.which](args.args) if args.which in internal else public[args.which]()
     print(json.dumps(result))
     return 0

@@ -52,11 +52,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NamedTuple, Sequence
+from typing import Any, Iterable, NamedTuple, Sequence
 
 import gsw
 import numpy as np
+import yaml
 
+from pipeline.atomic import atomic_path
 from pipeline.errors import ConfigError, SimulationError
 from pipeline.jit import kernel
 from pipeline.synth.flight import (
@@ -231,6 +233,38 @@ def _si_entry(path: Path, section: str, name: str, entry: Any, unit: str) -> tup
         raise ConfigError(path, f"{where}: value {raw!r} is not a finite number or list of numbers")
     scaled = [float(v) * scale for v in values]
     return (scaled if isinstance(raw, list) else scaled[0]), str(entry["source"])
+
+
+DISTURBANCES = ("waves", "current", "bias", "pycnocline")
+"""The plant file's disturbances by name: internal waves, the current, the pitch-sensor bias, the pycnocline."""
+
+
+def write_plant_with(disturbances: Iterable[str], path: str | Path, base: str | Path | None = None,
+                     **coefficients: float) -> Path:
+    """A copy of the plant file ``base`` (default `default_plant_path`) at ``path`` with only ``disturbances``
+    (of `DISTURBANCES`) on and the ``coefficients`` given replaced (each in the unit the file gives it). Without
+    the pycnocline the water has the mean of its two densities throughout."""
+    on = set(disturbances)
+    unknown = on - set(DISTURBANCES)
+    if unknown:
+        raise ValueError(f"unknown disturbance(s) {sorted(unknown)}; known: {DISTURBANCES}")
+    document = read_yaml_mapping(Path(base) if base is not None else default_plant_path())
+    d, c = document["disturbances"], document["coefficients"]
+    if "waves" not in on:
+        d["internal_wave_amplitudes"]["value"] = [0.0] * len(d["internal_wave_amplitudes"]["value"])
+    if "current" not in on:
+        d["current_speed_range"]["value"] = [0.0, 0.0]
+    if "bias" not in on:
+        d["pitch_bias_range"]["value"] = [0.0, 0.0]
+    if "pycnocline" not in on:
+        c["density_top"]["value"] = c["density_bottom"]["value"] = 0.5 * (c["density_top"]["value"]
+                                                                          + c["density_bottom"]["value"])
+    for name, value in coefficients.items():
+        c[name]["value"] = float(value)
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        tmp.write_text(yaml.safe_dump(document, sort_keys=False))
+    return path
 
 
 def load_plant_config(path: str | Path | None = None) -> PlantConfig:

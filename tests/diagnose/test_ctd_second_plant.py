@@ -8,12 +8,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 from pipeline.archive import build_tables, read_log
 from pipeline.calibration_settings import load_calibration_settings
 from pipeline.diagnose import diagnose_missions
-from pipeline.synth.second_plant import default_plant_path
+from pipeline.synth.second_plant import write_plant_with
 from pipeline.synth.second_plant_mission import synthesise_second_plant_mission
 from pipeline.vehicle.config import default_vehicle_path, load_vehicle_config
 
@@ -23,18 +22,9 @@ from hidden import BASE_SEED  # noqa: E402
 
 def stratified_plant(folder: Path, rng: np.random.Generator) -> tuple[Path, str]:
     """The shipped plant in still water (no current, internal waves or pitch bias) with a pycnocline drawn."""
-    plant = yaml.safe_load(default_plant_path().read_text())
-    disturbances, coefficients = plant["disturbances"], plant["coefficients"]
-    disturbances["internal_wave_amplitudes"]["value"] = [0.0] * len(disturbances["internal_wave_amplitudes"]["value"])
-    disturbances["current_speed_range"]["value"] = [0.0, 0.0]
-    disturbances["pitch_bias_range"]["value"] = [0.0, 0.0]
     step, depth, thickness = rng.uniform(0.8, 2.0), rng.uniform(30.0, 50.0), rng.uniform(5.0, 15.0)
-    coefficients["density_top"]["value"] = 1025.0 - 0.5 * step
-    coefficients["density_bottom"]["value"] = 1025.0 + 0.5 * step
-    coefficients["pycnocline_depth"]["value"] = depth
-    coefficients["pycnocline_thickness"]["value"] = thickness
-    path = folder / "stratified.yaml"
-    path.write_text(yaml.safe_dump(plant, sort_keys=False))
+    path = write_plant_with({"pycnocline"}, folder / "stratified.yaml", density_top=1025.0 - 0.5 * step,
+                            density_bottom=1025.0 + 0.5 * step, pycnocline_depth=depth, pycnocline_thickness=thickness)
     return path, f"pycnocline {step:.2f} kg/m3 at {depth:.0f} m, half-width {thickness:.0f} m"
 
 

@@ -11,11 +11,10 @@ import sys
 from pathlib import Path
 
 import pytest
-import yaml
 
 from pipeline.cli import main
 from pipeline.synth import load_synth_settings
-from pipeline.synth.second_plant import default_plant_path, load_plant_config
+from pipeline.synth.second_plant import load_plant_config, write_plant_with
 from pipeline.synth.second_plant_mission import synthesise_second_plant_mission
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -24,16 +23,7 @@ from hidden import BASE_SEED  # noqa: E402
 
 def still_water_plant(folder: Path) -> Path:
     """The shipped plant with its current, internal waves and pitch-sensor bias off and one density."""
-    plant = yaml.safe_load(default_plant_path().read_text())
-    disturbances, coefficients = plant["disturbances"], plant["coefficients"]
-    disturbances["internal_wave_amplitudes"]["value"] = [0.0] * len(disturbances["internal_wave_amplitudes"]["value"])
-    disturbances["current_speed_range"]["value"] = [0.0, 0.0]
-    disturbances["pitch_bias_range"]["value"] = [0.0, 0.0]
-    middle = 0.5 * (coefficients["density_top"]["value"] + coefficients["density_bottom"]["value"])
-    coefficients["density_top"]["value"] = coefficients["density_bottom"]["value"] = middle
-    path = folder / "still_water.yaml"
-    path.write_text(yaml.safe_dump(plant, sort_keys=False))
-    return path
+    return write_plant_with((), folder / "still_water.yaml")
 
 
 @pytest.fixture(scope="module")
