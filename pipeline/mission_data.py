@@ -184,9 +184,9 @@ def density_volume(vehicle: VehicleConfig, temperature_c: np.ndarray, practical_
     catalogue's buoyancy offsets; a constant density is a constant buoyancy, the ``buoyancy_offset``
     extension's, hence the median."""
     vc = vehicle.coefficients
+    if not (np.isfinite(temperature_c) & np.isfinite(practical_salinity)).any():
+        return np.zeros(np.shape(depth_m))
     density = in_situ_density(temperature_c, practical_salinity, depth_m, vc.rho, vc.g)
-    if not np.isfinite(density).any():
-        return np.zeros(density.shape)
     change = vc.volume * (density - np.nanmedian(density)) / vc.rho
     return np.where(np.isfinite(change), change, 0.0)
 

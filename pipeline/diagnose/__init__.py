@@ -168,8 +168,8 @@ def _screen(vehicle: VehicleConfig, prepared: "PreparedLog", settings: Calibrati
     """The whole catalogue fitted at once on the structural fit's windows (`structure_windows`), scored on
     every held-out window: ``None`` unless its held-out pitch RMSE exceeds ``adequacy.decisive_rmse_to_noise``
     times the pitch noise floor and its evidence fails the adequacy checks, i.e. unless even every extension
-    together leaves the file's model far from adequate. Only then is the forward selection on the file's model skipped; any other log is diagnosed as
-    on its own."""
+    together leaves the file's model far from adequate. Only then is the forward selection on the file's model
+    skipped; any other log is diagnosed as on its own."""
     windows = prepared.windows
     if not windows.heldout_starts.size:
         return None
@@ -191,7 +191,7 @@ def _screen(vehicle: VehicleConfig, prepared: "PreparedLog", settings: Calibrati
         return None  # far from the pitch noise, yet within the floor with the speed's noise: diagnosed as any log
     return _Calibrated(vehicle, None, heldout, evidence, failed,
                        f"screen: every extension fitted at once on {sub.starts.size} windows, held-out RMSE "
-                       f"{evidence.rmse_to_noise:.0f}x the noise floor (> {structure.adequacy.decisive_rmse_to_noise:g}x)")
+                       f"{evidence.rmse_to_noise:.0f}x the pitch noise floor (> {structure.adequacy.decisive_rmse_to_noise:g}x)")
 
 
 @dataclass(frozen=True)
