@@ -3,8 +3,7 @@
 A two-hour mission in still water of one density (the plant's current, internal waves, pitch-sensor bias
 and density step off), from the default tethys.yaml. The plant carries 31.7 kg of battery on its tray where
 tethys.yaml says 26 kg, has no added-mass Coriolis terms and a rigid hull. The truth is read here from the
-plant file; the diagnosis sees only the log. (In the plant's pycnocline the identification is not yet
-dependable: see `python -m pipeline.bench seeds` and the README.)
+plant file; the diagnosis sees only the log. (The pycnocline with the log's CTD: `test_ctd_second_plant.py`.)
 """
 import json
 import sys
