@@ -53,7 +53,7 @@ from pipeline.mission_data import MissionData
 from pipeline.jit import on_one_blas_thread
 from pipeline.structure_settings import StructureFitSettings, StructureSettings
 from pipeline.vehicle.config import VehicleConfig
-from pipeline.vehicle.extensions import EXTENSION_NAMES
+from pipeline.vehicle.extensions import EXTENSION_NAMES, coefficients_absorbing
 
 
 @dataclass(frozen=True)
@@ -157,7 +157,7 @@ class StructureIdentification:
     determined: tuple[Mapping[str, float], ...]  # the scaled combinations the data determine
     equivalence_classes: tuple[tuple[str, ...], ...]
     separating_advice: Mapping[str, str]
-    vehicle: VehicleConfig  # the vehicle file with the MAP structure
+    vehicle: VehicleConfig  # the vehicle file with the MAP structure (from one log, carrying its scales and offsets)
     fit: FitResult
     # per-log effects the structure explains jointly (`explained_by_structure`): name → (R, coefficients)
     explained_effects: Mapping[str, tuple[float, tuple[str, ...]]] = field(default_factory=dict)
@@ -260,6 +260,11 @@ def prior_draws(problem: JointProblem, count: int, settings: StructureFitSetting
     return draws
 
 
+def _absorbed_value(fitted: VehicleConfig, name: str, value: float, effects: Mapping[str, float]) -> float:
+    """``value`` of coefficient ``name`` in ``fitted`` carried through `coefficients_absorbing` with ``effects``."""
+    return coefficients_absorbing(fitted.replace(**{name: value}).coefficients, effects)[name]
+
+
 def _split(log: LogWindows, pieces: int) -> LogWindows:
     """Every window of ``log`` cut into ``pieces`` consecutive shorter ones."""
     length = log.length // pieces
@@ -281,6 +286,12 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     about the file's (`prior_draws`), each through the split windows: on a 2 h second-plant mission with its CTD,
     4.2e5 from the file's values (M_uw near a bound, held out 0.67 deg) and 2.88e4 from the first draw (0.25 deg).
     Several logs given together are not started from draws: each would cost one more joint fit.
+
+    From one log, the log's pitch-damping and lift-slope scales, x_G offset and buoyancy offset are carried
+    into M_q|q|, dCL, x_G,fixed and ρ (`coefficients_absorbing`): that log sees only their products and sums, and
+    the fit may have split them anyhow (dCL 9.04 with a lift-slope scale 0.52 on a second-plant mission);
+    without them the catalogue afterwards started from a model the fit never flew and ended 1.30 deg off where
+    the structural fit held out 0.25 deg. Those estimates and intervals are the carried ones.
     """
     problem = JointProblem(vehicle, logs, settings, structure)
     result = _fit_with_restarts(problem, problem.neutral, structure.fit)
@@ -301,21 +312,29 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     correlation = posterior.correlation
     steps = lowo_steps(jacobian, residual, problem.rows, result.values, problem.lower, problem.upper)
     at_bound = estimates_at_bound(problem, result.values)
+    s = len(structure.coefficients)
+    effects = {log.data.mission: dict(zip(EXTENSION_NAMES, map(float, result.values[s + k * len(EXTENSION_NAMES):
+                                                                             s + (k + 1) * len(EXTENSION_NAMES)])))
+               for k, log in enumerate(logs)}
+    fitted = vehicle.replace(**dict(zip(problem.structure_names, map(float, result.values[:s]))))
+    # One log sees a scale and its coefficient only as their product (a lift-slope scale and dCL, ...): the
+    # identified model carries the product, else the catalogue restarts from a model the fit never flew.
+    only = next(iter(effects.values())) if len(logs) == 1 else None
+    absorbed = coefficients_absorbing(fitted.coefficients, only) if only is not None else {}
     estimates = []
     for i, prior in enumerate(structure.coefficients):
         value = float(result.values[i])
         low, high = jackknife_interval(value + steps[:, i], value)
         half = max(high - value, 1.96 * float(laplace_sd[i]))
         low, high = value - half, value + half
+        if prior.name in absorbed:  # the interval moved with it: the coefficient's own, scaled or shifted
+            low, high = sorted(_absorbed_value(fitted, prior.name, end, only) for end in (low, high))
+            value = absorbed[prior.name]
         lower, upper = float(problem.lower[i]), float(problem.upper[i])
         estimates.append(StructureEstimate(prior.name, value, vehicle.units.get(prior.name, ""),
                                            (max(low, lower), min(high, upper)), (float(problem.neutral[i]),
                                                                                  prior.prior_sd),
                                            bool(low < lower or high > upper), bool(at_bound[i])))
-    s = len(structure.coefficients)
-    effects = {log.data.mission: dict(zip(EXTENSION_NAMES, map(float, result.values[s + k * len(EXTENSION_NAMES):
-                                                                             s + (k + 1) * len(EXTENSION_NAMES)])))
-               for k, log in enumerate(logs)}
     determined = tuple({name: float(weight) for name, weight in zip(problem.names, row) if abs(weight) >= 0.2}
                        for value, row in zip(posterior.singular, posterior.vt)
                        if value >= structure.identifiability.determined_ratio)
