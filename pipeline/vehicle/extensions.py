@@ -21,11 +21,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import Mapping
+from typing import TYPE_CHECKING, Mapping
 
 import numpy as np
 
 from pipeline.jit import kernel
+
+if TYPE_CHECKING:
+    from pipeline.vehicle.coefficients import VehicleCoefficients
 
 
 @dataclass(frozen=True)
@@ -114,18 +117,19 @@ class ModelExtensions:
 
 NEUTRAL = ModelExtensions()
 assert EXTENSION_NAMES == tuple(f.name for f in fields(ModelExtensions))
+assert all(SPECS[name].neutral == value for name, value in NEUTRAL.as_dict().items())
 
 
-def coefficients_absorbing(coefficients, extensions: Mapping[str, float]) -> dict[str, float]:
+def coefficients_absorbing(coefficients: VehicleCoefficients, extensions: Mapping[str, float]) -> dict[str, float]:
     """The vehicle coefficients [SI] that carry ``extensions``' physical terms (values in SI by name), so that
     the model with them at neutral flies as ``coefficients`` with them did: M_q|q| × pitch_damping_scale,
     dCL × lift_slope_scale, x_G,fixed + cg_x_offset (exact: the model sees only the product or the sum), and
-    ρ + buoyancy_offset / V (exact in the buoyancy; the fins' ½ρ changes by the same 0.3 % per 0.4 kg)."""
+    ρ + buoyancy_offset / V (in the buoyancy to within the engine's and the depth term's share of V, a few per
+    mille of the offset; the fins' ½ρ changes by 0.3 % per 0.4 kg)."""
     return {"Mqq": coefficients.Mqq * extensions["pitch_damping_scale"],
             "fin_lift_slope": coefficients.fin_lift_slope * extensions["lift_slope_scale"],
             "x_g_fixed": coefficients.x_g_fixed + extensions["cg_x_offset"],
             "rho": coefficients.rho + extensions["buoyancy_offset"] / coefficients.volume}
-assert all(SPECS[name].neutral == value for name, value in NEUTRAL.as_dict().items())
 
 
 @kernel
