@@ -248,7 +248,8 @@ def current_tables(entry: LogEntry, tables_dir: Path, catalogue: Path | None) ->
     """The stored tables of a log when they are still its tables, else None (ingest again).
 
     Checked: the pair is complete (`read_tables`), it came from this log's path and content (SHA-256 in the
-    tables' metadata), and it is newer than everything else it depends on (the fault catalogue, the syslog).
+    tables' metadata) and from this code (`pipeline.package.code_version`), and it is newer than everything else
+    it depends on (the fault catalogue, the syslog).
     """
     state_path, control_path = table_paths(tables_dir, entry.mission_id)
     if not state_path.exists() or not control_path.exists():
@@ -261,6 +262,7 @@ def current_tables(entry: LogEntry, tables_dir: Path, catalogue: Path | None) ->
     labels = [p for p in (catalogue, entry.syslog) if p is not None]
     written = min(state_path.stat().st_mtime, control_path.stat().st_mtime)
     if (source.get("sha256") != sha256_of(entry.path) or Path(source["path"]).resolve() != entry.path.resolve()
+            or tables.metadata.get("code_version") != current_code_version()
             or any(p.stat().st_mtime > written for p in labels)):
         return None
     return tables

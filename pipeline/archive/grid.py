@@ -18,6 +18,7 @@ from pipeline.archive.discover import FaultInterval, SyslogLabels
 from pipeline.archive.raw_log import RawLog, Series
 from pipeline.archive.units import VARIABLES
 from pipeline.errors import ArchiveError
+from pipeline.package import code_version
 from pipeline.vehicle.config import shipped_vehicle
 
 DEFAULT_GRID_S = 0.4
@@ -426,6 +427,7 @@ def build_tables(
     control = pd.DataFrame({"time": time, **control_cols, "valid": control_valid}, copy=False)
     metadata = {
         "mission_id": raw.mission.mission_id,
+        "code_version": code_version(),  # of the reader that built them (`pipeline.runner.current_tables`)
         "vehicle": raw.mission.vehicle,
         "vehicle_known": raw.mission.vehicle_known,
         "vehicle_source": raw.mission.vehicle_source,

@@ -13,10 +13,11 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.archive import (check_mission_id, find_log, ingest_logs, read_log, read_tables, scan_archive,
-                              discover_logs)
+from pipeline.archive import (MissionTables, check_mission_id, find_log, ingest_logs, read_log, read_tables,
+                              scan_archive, discover_logs, write_tables)
 from pipeline.archive.store import table_paths
 from pipeline.errors import ArchiveError
+from pipeline.package import code_version
 from pipeline.runner import current_tables
 from pipeline.archive.discover import log_entry
 
@@ -99,6 +100,19 @@ def test_the_evaluate_cache_follows_the_log_and_its_labels(tmp_path, write_log):
     os.utime(catalogue, (os.path.getmtime(out / "tethys_log.state.parquet") + 10,) * 2)
     assert current_tables(entry, out, catalogue) is None  # a newer catalogue relabels the mission
     write_log(log, attrs={"vehicle": "tethys"}, duration_s=30.0)  # the log itself changed
+    assert current_tables(entry, out, None) is None
+
+
+def test_the_evaluate_cache_refuses_tables_another_code_version_built(tmp_path, write_log):
+    log = write_log(tmp_path / "archive" / "log.nc4", attrs={"vehicle": "tethys"})
+    out = tmp_path / "tables"
+    (outcome,) = ingest_logs([log], out)
+    entry = log_entry(log)
+    tables = current_tables(entry, out, None)
+    assert tables is not None and tables.metadata["code_version"] == code_version()
+    older = MissionTables(tables.state, tables.control, {**tables.metadata, "code_version": "0.0+000000000000"})
+    write_tables(older, out)
+    assert read_tables(*outcome.outputs).metadata["code_version"] == "0.0+000000000000"
     assert current_tables(entry, out, None) is None
 
 
