@@ -243,12 +243,13 @@ def _fit_with_restarts(problem: JointProblem, start: np.ndarray, settings: Struc
     return result
 
 
-def prior_draws(problem: JointProblem, count: int, settings: StructureFitSettings) -> list[np.ndarray]:
-    """``settings.prior_draws`` starting points: the first ``count`` parameters (the structure) drawn from a
-    scrambled Sobol sequence (fixed seed) uniformly within ``prior_draw_spread`` prior s.d. of the vehicle file's
-    values, kept a step inside the bounds; the per-log effects at neutral."""
+def prior_draws(problem: JointProblem, settings: StructureFitSettings) -> list[np.ndarray]:
+    """``settings.prior_draws`` starting points: the structure drawn from a scrambled Sobol sequence (fixed seed)
+    uniformly within ``prior_draw_spread`` prior s.d. of the vehicle file's values, kept a step inside the
+    bounds; the per-log effects at neutral."""
     if settings.prior_draws == 0:
         return []
+    count = len(problem.structure_names)
     unit = qmc.Sobol(count, scramble=True, seed=0).random(settings.prior_draws)
     low, high = problem.lower[:count] + problem.steps[:count], problem.upper[:count] - problem.steps[:count]
     draws = []
@@ -301,8 +302,7 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
               if min(log.length for log in logs) // pieces >= 2 * burn_in]  # else too little of a piece is scored
     starts = [(split, split.neutral) for split in splits]
     if len(logs) == 1:  # several logs cost a joint fit per draw (12 one-hour logs: about 4 CPU minutes each)
-        starts += [(splits[0] if splits else problem, x) for x in prior_draws(problem, len(structure.coefficients),
-                                                                              structure.fit)]
+        starts += [(splits[0] if splits else problem, x) for x in prior_draws(problem, structure.fit)]
     for first, start in starts:
         candidate = _fit_with_restarts(problem, _fit_with_restarts(first, start, structure.fit).values, structure.fit)
         result = candidate if candidate.cost < result.cost else result
