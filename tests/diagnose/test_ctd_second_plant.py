@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.archive import build_tables, read_log
+from pipeline.archive import MissionTables, build_tables, read_log
 from pipeline.calibration_settings import load_calibration_settings
 from pipeline.diagnose import diagnose_missions
 from pipeline.synth.second_plant import write_plant_with
@@ -35,8 +35,8 @@ def with_and_without_ctd(tmp_path_factory):
     plant, drawn = stratified_plant(folder, np.random.default_rng(seed))
     mission = synthesise_second_plant_mission(folder / "archive", duration_s=7200.0, seed=seed, plant_file=plant)
     tables = build_tables(read_log(mission.log_path))
-    without = build_tables(read_log(mission.log_path))
-    without.state["temperature"] = without.state["salinity"] = math.nan
+    without = MissionTables(tables.state.assign(temperature=math.nan, salinity=math.nan), tables.control,
+                            tables.metadata)
     vehicle, settings = load_vehicle_config(default_vehicle_path()), load_calibration_settings()
     (ctd,) = diagnose_missions([tables], vehicle, settings)
     (blind,) = diagnose_missions([without], vehicle, settings)
