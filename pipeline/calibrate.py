@@ -30,7 +30,8 @@ from scipy.optimize import least_squares
 from pipeline.calibration_settings import CalibrationSettings
 from pipeline.errors import CalibrationError
 from pipeline.jit import kernel, on_one_blas_thread
-from pipeline.mission_data import THETA, MissionData, depth_rate_of, runs_of
+from pipeline.mission_data import (PHI, THETA, U, W, MissionData, depth_rate_of, heave_of, kinematic_depth_rate,
+                                   runs_of)
 from pipeline.simulate import DEFAULT_FORCED_STATES, run_segments
 from pipeline.vehicle.config import VehicleConfig
 from pipeline.vehicle.extensions import EXTENSION_NAMES, NEUTRAL, ModelExtensions
@@ -111,16 +112,18 @@ def _capped(value: float, cap: float) -> float:
 
 
 @kernel
-def _window_residuals_into(states, burn, obs_pitch, obs_depth_rate, noise_pitch, noise_depth_rate, cap, out):
+def _window_residuals_into(states, pitch_bias, burn, obs_pitch, obs_depth_rate, noise_pitch, noise_depth_rate, cap,
+                           out):
     """Residuals [noise units] of states (P, windows, length, 12) from sample ``burn`` of each window on:
-    row p of ``out`` holds, window by window, its pitch residuals and then its depth-rate residuals."""
+    row p of ``out`` holds, window by window, its pitch residuals (the simulated pitch as the sensor of set p
+    reads it, θ + ``pitch_bias[p]``) and then its depth-rate residuals."""
     scored = states.shape[2] - burn
     for p in range(states.shape[0]):
         for w in range(states.shape[1]):
             row = w * 2 * scored
             for s in range(scored):
                 state = states[p, w, burn + s]
-                out[p, row + s] = _capped((state[THETA] - obs_pitch[w, s]) / noise_pitch, cap)
+                out[p, row + s] = _capped((state[THETA] + pitch_bias[p] - obs_pitch[w, s]) / noise_pitch, cap)
                 out[p, row + scored + s] = _capped((depth_rate_of(state) - obs_depth_rate[w, s]) / noise_depth_rate,
                                                    cap)
 
@@ -158,7 +161,8 @@ class WindowProblem:
 
     Residual vector: for every window, after its burn-in, (simulated − observed) pitch over the pitch
     noise, then (simulated − observed) depth rate over the depth-rate noise. Rows of window k are
-    ``rows[k]``.
+    ``rows[k]``. The simulated pitch is compared as the model's attitude sensor reads it: with its
+    ``pitch_sensor_bias`` (the vehicle's, or fitted) where the data's pitch was corrected by the file's.
 
     The initial states listed in ``free_initial_states`` (the unmeasured heave velocity w, and q, which
     is differentiated from a noisy pitch) are free per window by variable projection: each window's
@@ -200,17 +204,33 @@ class WindowProblem:
     def windows(self) -> int:
         return int(self.starts.size)
 
+    def pitch_sensor_offsets(self, parameter_sets: np.ndarray) -> np.ndarray:
+        """Each set's ``pitch_sensor_bias`` less the one the data's pitch was corrected by [rad], shape (P,):
+        the set's sensor reads θ + this where the data's reads θ."""
+        rows = np.atleast_2d(np.asarray(parameter_sets, dtype=float))
+        names = [c.name for c in self.coefficients]
+        k = len(self.extension_names)
+        bias = (rows[:, k + names.index("pitch_sensor_bias")] if "pitch_sensor_bias" in names
+                else np.full(rows.shape[0], self.vehicle.coefficients.pitch_sensor_bias))
+        return bias - self.data.pitch_sensor_bias
+
     def simulate(self, parameter_sets: np.ndarray, initial_offsets: np.ndarray | None = None) -> np.ndarray:
         """States of every window for each row of ``parameter_sets``: shape (P, windows, length, 12).
 
-        ``initial_offsets`` (P, 12) is added to every window's measured initial state of each set. The
-        simulator takes one coefficient set per call, so the sets are run in groups of equal coefficients.
+        ``initial_offsets`` (P, 12) is added to every window's measured initial state of each set, whose pitch
+        starts from the measured one less the set's `pitch_sensor_offsets`. The simulator takes one coefficient
+        set per call, so the sets are run in groups of equal coefficients.
         """
         rows = np.atleast_2d(np.asarray(parameter_sets, dtype=float))
         p, w, k = rows.shape[0], self.windows, len(self.extension_names)
         x0 = np.tile(self.data.measured[self.starts], (p, 1, 1))
         if initial_offsets is not None:
             x0 = x0 + initial_offsets[:, None, :]
+        offsets = self.pitch_sensor_offsets(rows)
+        if offsets.any():  # the initial heave is the kinematic one (`mission_data`) at the set's pitch
+            depth_rate = kinematic_depth_rate(x0)
+            x0[:, :, THETA] -= offsets[:, None]
+            x0[:, :, W] = heave_of(depth_rate, x0[:, :, U], x0[:, :, THETA], x0[:, :, PHI])
         out = np.empty((p, w, self.length, len(STATE_NAMES)))
         groups, which = np.unique(rows[:, k:], axis=0, return_inverse=True)
         for g, values in enumerate(groups):
@@ -224,12 +244,13 @@ class WindowProblem:
             out[members] = states.reshape(members.size, w, self.length, len(STATE_NAMES))
         return out
 
-    def residuals_of(self, states: np.ndarray) -> np.ndarray:
-        """Residual vectors, shape (P, rows), of simulated window states (P, windows, length, 12)."""
+    def residuals_of(self, parameter_sets: np.ndarray, states: np.ndarray) -> np.ndarray:
+        """Residual vectors, shape (P, rows), of the window states (P, windows, length, 12) simulated with
+        ``parameter_sets``."""
         # A window whose simulation diverges (a state overflowing, or NaN) is held at ±``fit.diverged_residual``:
         # finite values of any size would overflow the Jacobian and its column norms inside the optimiser.
         out = np.empty((states.shape[0], states.shape[1] * 2 * self.scored.size))
-        _window_residuals_into(states, int(self.scored[0]), self.obs_pitch, self.obs_depth_rate,
+        _window_residuals_into(states, self.pitch_sensor_offsets(parameter_sets), int(self.scored[0]), self.obs_pitch, self.obs_depth_rate,
                                self.data.noise_pitch, self.data.noise_depth_rate,
                                self.settings.fit.diverged_residual, out)
         return out
@@ -244,13 +265,13 @@ class WindowProblem:
         if self._point is not None and self._point[0] == key:
             return self._point[1], self._point[2]
         if self._held_basis is not None:
-            base = self.residuals_of(self.simulate(values[None, :]))[0].reshape(self.windows, -1)
+            base = self.residuals_of(values[None, :], self.simulate(values[None, :]))[0].reshape(self.windows, -1)
             self._point = (key, base, self._held_basis)
             return base, self._held_basis
         m = self.initial_steps.shape[0]
         sets = np.repeat(values[None, :], 1 + m, axis=0)
         offsets = np.vstack([np.zeros((1, len(STATE_NAMES))), self.initial_steps])
-        res = self.residuals_of(self.simulate(sets, offsets))
+        res = self.residuals_of(sets, self.simulate(sets, offsets))
         w = self.windows
         base = res[0].reshape(w, -1)
         basis = ((res[1:] - res[0]) / self.initial_steps.sum(axis=1)[:, None]).reshape(m, w, -1).transpose(1, 2, 0)
@@ -295,7 +316,8 @@ class WindowProblem:
         k, w = values.size, self.windows
         if k:
             steps = np.where(values + self.steps > self.upper, -self.steps, self.steps)
-            perturbed = self.residuals_of(self.simulate(values + np.diag(steps)))
+            sets = values + np.diag(steps)
+            perturbed = self.residuals_of(sets, self.simulate(sets))
             raw = ((perturbed - base.reshape(-1)) / steps[:, None]).T  # (rows, k)
             jacobian = self._project(q, raw.reshape(w, -1, k)).reshape(-1, k)
         else:

@@ -57,6 +57,12 @@ def kinematic_depth_rate(states: np.ndarray) -> np.ndarray:
     return _depth_rate_rows(np.ascontiguousarray(states.reshape(-1, states.shape[-1]))).reshape(states.shape[:-1])
 
 
+def heave_of(depth_rate: np.ndarray, u: np.ndarray, theta: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """The heave velocity w [m/s] that, with sway v = 0, gives the depth rate ż [m/s, positive down] at surge u,
+    pitch θ and roll φ: the inverse of `depth_rate_of`, ż = −u sin θ + w cos θ cos φ."""
+    return (depth_rate + u * np.sin(theta)) / (np.cos(theta) * np.cos(phi))
+
+
 def smooth_ignoring_gaps(values: np.ndarray, samples: int) -> np.ndarray:
     """Centred moving average over ``samples`` of the finite values only (normalised convolution): next to
     a gap the mean is of the samples that exist, not pulled towards a fill value. NaN where none exist."""
@@ -96,6 +102,9 @@ class MissionData:
         The logged speed's noise [m/s] (second differences, before smoothing); 0 where the speed is a command
         or the propeller rate times the advance ratio. It limits how closely even a correct model can follow
         pitch (`pipeline.diagnose.adequacy.floor_with_speed`).
+    pitch_sensor_bias : float
+        The vehicle's ``pitch_sensor_bias`` [rad] that ``measured``'s pitch has been corrected by (logged
+        pitch − bias): a model with another bias compares through the difference (`pipeline.calibrate.WindowProblem`).
     """
 
     mission: str
@@ -108,6 +117,7 @@ class MissionData:
     noise_depth_rate: float
     exclusions: Mapping[str, int]
     noise_speed: float = 0.0
+    pitch_sensor_bias: float = 0.0
 
 
 def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: CalibrationSettings, *,
@@ -123,7 +133,7 @@ def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: Calibr
     that speed, the reference's propulsion model; the propeller torque
     acts while the propeller turns; the buoyancy engine enters relative to its median setting (a constant
     departure from neutral is the ``buoyancy_offset`` extension), and so does the water's density where the
-    log has a CTD (`density_volume`).
+    log has a CTD (`density_volume`). The logged pitch is corrected by the vehicle's ``pitch_sensor_bias``.
     """
     state, control = tables.state, tables.control
     mission = str(tables.metadata.get("mission_id", "mission"))
@@ -138,14 +148,14 @@ def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: Calibr
     for name in ("u", "p", "q", "r", "z", "phi", "theta", "psi"):
         measured[:, STATE_INDEX[name]] = fill(column(state, name))
     measured[:, U] = fill(smooth_forced_speed(column(state, "u"), settings, dt))
+    vc = vehicle.coefficients
+    measured[:, THETA] -= vc.pitch_sensor_bias
     depth_rate = column(state, "depth_rate")
-    cos_term = np.cos(measured[:, THETA]) * np.cos(measured[:, PHI])
-    heave = (depth_rate + measured[:, U] * np.sin(measured[:, THETA])) / cos_term
+    heave = heave_of(depth_rate, measured[:, U], measured[:, THETA], measured[:, PHI])
     settle = max(1, int(round(settings.inputs.initial_state_smoothing_s / dt)))
     measured[:, W] = fill(smooth_ignoring_gaps(heave, settle))
     measured[:, Q] = fill(smooth_ignoring_gaps(column(state, "q"), settle))
 
-    vc = vehicle.coefficients
     propeller = fill(column(control, "propeller_rate"))
     buoyancy = column(control, "buoyancy_volume")
     buoyancy = fill(buoyancy - np.nanmedian(buoyancy)) if np.isfinite(buoyancy).any() else np.zeros(n)
@@ -171,7 +181,7 @@ def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: Calibr
     return MissionData(mission, time, controls, measured, depth_rate, usable,
                        _noise_sd(theta_obs, math.radians(floor.pitch_deg)),
                        _noise_sd(np.where(valid, depth_rate, np.nan), floor.depth_rate_m_s), exclusions,
-                       _noise_sd(np.where(valid, column(state, "u"), np.nan), 0.0))
+                       _noise_sd(np.where(valid, column(state, "u"), np.nan), 0.0), vc.pitch_sensor_bias)
 
 
 def density_volume(vehicle: VehicleConfig, temperature_c: np.ndarray, practical_salinity: np.ndarray,

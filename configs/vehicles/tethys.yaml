@@ -102,3 +102,6 @@ coefficients:
   mass_position_min:  {value: -0.015, unit: m,   source: "project choice: battery travel aft of the centre of buoyancy"}
   mass_position_max:  {value: 0.025,  unit: m,   source: "project choice: battery travel forward of the centre of buoyancy"}
   mass_position_rate: {value: 0.001,  unit: m/s, source: "project choice: mass shifter slew rate"}
+
+  # --- sensors ---------------------------------------------------------------------------------------
+  pitch_sensor_bias:  {value: 0.0,    unit: rad, source: "project choice: the attitude sensor taken as aligned with the hull; the reference states no mounting bias"}

@@ -396,7 +396,7 @@ def mission_residuals(tables: MissionTables, vehicle: VehicleConfig, extensions:
     predicted, prediction_diverged = prediction_errors(vehicle, commanded, extensions, usable, classifier)
     diverged = diverged | prediction_diverged
     pitch = np.degrees(np.where(tables.state["valid"].to_numpy(bool), tables.state["theta"].to_numpy(float), np.nan))
-    pitch_sim = np.degrees(simulated[:, THETA])
+    pitch_sim = np.degrees(simulated[:, THETA] + data.pitch_sensor_bias)  # as the vehicle's sensor reads it
     depth_rate_sim = kinematic_depth_rate(simulated)
     elevator = np.degrees(tables.control["elevator"].to_numpy(float))
     limit = math.degrees(vehicle.coefficients.elevator_limit) - classifier.residuals.saturation_margin_deg
@@ -418,7 +418,7 @@ def mission_residuals(tables: MissionTables, vehicle: VehicleConfig, extensions:
         "elevator_saturated": np.abs(np.nan_to_num(elevator)) >= limit,
         "diverged": diverged,
         "since_reinit_s": since,
-        "pitch_prediction_error_deg": pitch - np.degrees(predicted[:, THETA]),
+        "pitch_prediction_error_deg": pitch - np.degrees(predicted[:, THETA] + data.pitch_sensor_bias),
         "depth_rate_prediction_error_m_s": data.depth_rate - kinematic_depth_rate(predicted),
         "elevator_servo_residual_deg": np.degrees(data.controls.elevator - commanded.controls.elevator),
         "mass_position_servo_residual_mm": 1e3 * (data.controls.mass_position - commanded.controls.mass_position),

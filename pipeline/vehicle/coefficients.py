@@ -29,6 +29,11 @@ mass_position_min, mass_position_max, mass_position_rate
     Travel [m] (positive forward) and slew rate [m/s] of the movable battery (the mass shifter).
 speed_per_prop_rate
     Propeller advance: steady surge speed per propeller rate [m/s per rad/s].
+pitch_sensor_bias
+    The attitude sensor's pitch less the vehicle's [rad]: its mounting misalignment about the body y axis. The
+    equations of motion never see it; the logged pitch is corrected by it (`pipeline.mission_data.mission_data`)
+    and the simulated pitch is compared with the log through it (`pipeline.calibrate.WindowProblem`), the
+    sensor-bias term of a flight-test data-compatibility check.
 """
 from __future__ import annotations
 
@@ -116,3 +121,4 @@ class VehicleCoefficients(NamedTuple):
     mass_position_min: float
     mass_position_max: float
     mass_position_rate: float
+    pitch_sensor_bias: float

@@ -135,7 +135,7 @@ def test_a_diverging_window_gives_a_bounded_residual_and_a_finite_jacobian(tethy
     problem = WindowProblem(tethys, data, windows.fit_starts[:10], windows.length, ["elevator_offset"], settings,
                             coefficients=[FreeCoefficient(name, 1.0, -1e6, 1e6)])
     point = np.array([0.0, value])
-    raw = problem.residuals_of(problem.simulate(point[None, :]))
+    raw = problem.residuals_of(point[None, :], problem.simulate(point[None, :]))
     assert np.abs(raw).max() == settings.fit.diverged_residual
     residual, jacobian = problem.residual_and_jacobian(point)
     assert np.isfinite(residual).all() and np.isfinite(jacobian).all()

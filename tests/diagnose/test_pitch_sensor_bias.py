@@ -1,0 +1,69 @@
+"""The attitude sensor's mounting bias (``pitch_sensor_bias``): the logged pitch is the hull's plus the bias, and
+the equations of motion never see it. Its size is drawn here; the fit sees only the log."""
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pipeline.archive.grid import MissionTables
+from pipeline.calibrate import FreeCoefficient, WindowProblem, fit, select_windows
+from pipeline.calibration_settings import load_calibration_settings
+from pipeline.mission_data import mission_data
+from pipeline.vehicle.extensions import ModelExtensions
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from hidden import BASE_SEED  # noqa: E402
+from open_loop import open_loop_tables  # noqa: E402
+
+BIAS = FreeCoefficient("pitch_sensor_bias", 5e-4, -0.0873, 0.0873)
+
+
+def logged_with_bias(tables: MissionTables, bias: float) -> MissionTables:
+    return MissionTables(tables.state.assign(theta=tables.state["theta"] + bias), tables.control, tables.metadata)
+
+
+@pytest.fixture(scope="module")
+def settings():
+    return load_calibration_settings()
+
+
+def test_a_known_bias_gives_the_residuals_of_an_aligned_sensor(tethys, settings):
+    """The same flight logged by an aligned sensor and by one mounted ``bias`` off: with the bias in the vehicle
+    file, or fitted, the residuals are those of the aligned sensor."""
+    bias = math.radians(np.random.default_rng(BASE_SEED + 810).uniform(-2.0, 2.0))
+    tables = open_loop_tables(tethys, ModelExtensions(), 0.5, seed=11)
+    aligned = mission_data(tables, tethys, settings)
+    windows = select_windows(aligned, settings)
+    starts, length = windows.fit_starts[:12], windows.length
+    plain = WindowProblem(tethys, aligned, starts, length, ["elevator_offset"], settings).residual(np.zeros(1))
+    mounted = tethys.replace(pitch_sensor_bias=bias)
+    logged = logged_with_bias(tables, bias)
+    known = WindowProblem(mounted, mission_data(logged, mounted, settings), starts, length, ["elevator_offset"],
+                          settings).residual(np.zeros(1))
+    free = WindowProblem(tethys, mission_data(logged, tethys, settings), starts, length, ["elevator_offset"], settings,
+                         coefficients=[BIAS])
+    assert known == pytest.approx(plain, abs=1e-9), f"bias {math.degrees(bias):.3f} deg"
+    # fitted, the windows' initial heave is re-derived from the unsmoothed pitch: equal to 1e-4 noise units
+    assert free.residual(np.array([0.0, bias])) == pytest.approx(plain, abs=1e-4), f"bias {math.degrees(bias):.3f} deg"
+    assert np.sqrt(np.mean(free.residual(np.zeros(2)) ** 2)) > 2.0 * np.sqrt(np.mean(plain ** 2))
+
+
+def test_a_drawn_bias_is_told_apart_from_a_drawn_elevator_offset(tethys, settings):
+    """An elevator offset moves the pitch the vehicle flies, and the depth rate with it; a sensor bias moves only
+    the logged pitch. Both drawn, both fitted at once from neutral."""
+    rng = np.random.default_rng(BASE_SEED + 811)
+    bias = math.radians(rng.uniform(0.2, 1.5) * rng.choice([-1.0, 1.0]))
+    offset = math.radians(rng.uniform(0.5, 2.0) * rng.choice([-1.0, 1.0]))
+    tables = logged_with_bias(open_loop_tables(tethys, ModelExtensions(elevator_offset=offset), 1.0, seed=12), bias)
+    data = mission_data(tables, tethys, settings)
+    windows = select_windows(data, settings)
+    problem = WindowProblem(tethys, data, windows.fit_starts, windows.length, ["elevator_offset"], settings,
+                            coefficients=[BIAS])
+    found_offset, found_bias = fit(problem).values
+    context = (f"bias {math.degrees(bias):.3f} deg found {math.degrees(found_bias):.3f}; elevator offset "
+               f"{math.degrees(offset):.3f} deg found {math.degrees(found_offset):.3f}")
+    assert abs(found_bias - bias) < math.radians(0.05), context
+    assert found_offset == pytest.approx(offset, rel=0.05), context
