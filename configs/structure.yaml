@@ -7,6 +7,13 @@
 # forward-difference step of the Jacobian. "Table 3.1" and "App. A/B" are the reference (B. Y. Raanan,
 # "Fault detection for long-duration AUV missions with minimal human intervention", MBARI internship report,
 # 2014); "notes" are the project's notes on diagnosis methods behind configs/calibration.yaml.
+#
+# Not in this catalogue: the attitude sensor's pitch_sensor_bias (a vehicle-file key the fit can free). From one
+# log it is told apart from an elevator offset through the depth rate (tests/diagnose/test_pitch_sensor_bias.py),
+# but on second-plant missions, with internal waves in the depth rate, it traded with x_G and the trim: fitted here
+# (prior sd 1 deg) it came out 1.04 deg [0.72, 1.37] against the plant's 0.56 on a 6 h mission and pulled M_uw to -80
+# (-4.4 without it); on twenty 2 h missions it moved no held-out RMSE by more than 0.22x the floor, and 14 of 20
+# stayed within 1.5x, as without it.
 coefficients:
   Muw:
     prior_sd: 105.0
@@ -111,13 +118,19 @@ fit:                        # the joint MAP fit (pipeline/diagnose/structure.py)
   split_windows: [3]        # a further start from a fit on every window cut in three (20 s multiple-shooting
                             # segments): from the file's model the full windows' cost has local minima (second-plant
                             # missions: 3.4e5 direct against 8.8e4 from this start, 1.6e7 against 3.5e4)
-  prior_draws: 2            # from one log, further starts: structure drawn within prior_draw_spread prior s.d. of
-  prior_draw_spread: 1.5    # the file's values (Sobol), each fitted on the split windows, then the full ones. With the
+  prior_draws: 4            # from one log, further starts: structure drawn within prior_draw_spread prior s.d. of
+  prior_draw_spread: 1.5    # the file's values (Sobol), each fitted on the split windows (see refined_starts). With the
                             # CTD's density (2 h second-plant missions, every disturbance): from the file's values and
                             # the split start 4.2e5 and 4.3e5 (held out 0.67 deg, M_uw near its bound), from 3 of 4
                             # draws 2.88e4 (0.25 deg); another mission 4.1e4 direct, 3.0e4 from 2 of 4 draws, the first
                             # of them in both. Each draw costs about a fifth of a 6 h diagnosis (bench identify:
                             # 26 s CPU without draws, 64 s with 4)
+  refined_starts: 2         # of the split-window fits (the split start and the draws), the ones this low in MAP cost
+                            # on the full windows are fitted on them; the others stop at their split fit. 4 draws, 2
+                            # refined, against 2 draws both refined (bench seeds, twenty 2 h missions): the one left at
+                            # a poor minimum (M_uw -86, M_qq -44, Z_ww -2307) held out 1.86 -> 1.64x the floor and no
+                            # longer named an elevator offset of 0.15 deg, one other 1.70 -> 1.67x, the rest unchanged;
+                            # bench identify 39.7 s CPU (34.1 s with 2 draws both refined, 63.9 s with 4 all refined)
   xtol: 1.0e-8              # its step tolerance relative to |x|: coefficients of order 1e3 (Z_ww) sit beside
                             # x_G of order 1e-3 m, so the catalogue's coarser fit.xtol would stop x_G early
 

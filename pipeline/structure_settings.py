@@ -46,7 +46,8 @@ class StructureFitSettings:
     by more than the fraction ``restart_gain``; ``split_windows``: further starts, each from a fit on the windows cut into
     this many pieces (`pipeline.diagnose.structure.identify_structure`); ``prior_draws``: further starts drawn
     (Sobol, fixed) within ``prior_draw_spread`` prior standard deviations of the vehicle file's structure, each
-    fitted on the windows cut into the first of ``split_windows`` pieces, then on the full windows.
+    fitted on the windows cut into the first of ``split_windows`` pieces; ``refined_starts``: of those split-window
+    fits, this many with the lowest MAP cost on the full windows are then fitted on the full windows.
     """
 
     max_windows_per_log: int
@@ -58,6 +59,7 @@ class StructureFitSettings:
     split_windows: tuple[int, ...]
     prior_draws: int
     prior_draw_spread: float
+    refined_starts: int
 
 
 @dataclass(frozen=True)
@@ -168,6 +170,7 @@ def load_structure_settings(path: str | Path | None = None) -> StructureSettings
     _positive(path, "fit.max_nfev", fit.max_nfev)
     _positive(path, "fit.restart_gain", fit.restart_gain)
     _positive(path, "fit.prior_draw_spread", fit.prior_draw_spread)
+    _positive(path, "fit.refined_starts", fit.refined_starts)
     if fit.prior_draws < 0:
         raise ConfigError(path, f"fit.prior_draws: {fit.prior_draws}: expected 0 or more")
     if any(pieces < 2 for pieces in fit.split_windows):

@@ -286,7 +286,9 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     pulled coefficients to their bounds, so from one log it also starts from ``fit.prior_draws`` structures drawn
     about the file's (`prior_draws`), each through the split windows: on a 2 h second-plant mission with its CTD,
     4.2e5 from the file's values (M_uw near a bound, held out 0.67 deg) and 2.88e4 from the first draw (0.25 deg).
-    Several logs given together are not started from draws: each would cost one more joint fit.
+    Several logs given together are not started from draws: each would cost one more joint fit. Of the starts
+    fitted on the split windows, only the ``fit.refined_starts`` lowest in MAP cost on the full windows are fitted
+    on them: that fit is the dearer one, and a start far above the others there has never come out best.
 
     From one log, the log's pitch-damping and lift-slope scales, x_G offset and buoyancy offset are carried
     into M_q|q|, dCL, x_G,fixed and ρ (`coefficients_absorbing`): that log sees only their products and sums, and
@@ -303,8 +305,10 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     starts = [(split, split.neutral) for split in splits]
     if len(logs) == 1:  # several logs cost a joint fit per draw (12 one-hour logs: about 4 CPU minutes each)
         starts += [(splits[0] if splits else problem, x) for x in prior_draws(problem, structure.fit)]
-    for first, start in starts:
-        candidate = _fit_with_restarts(problem, _fit_with_restarts(first, start, structure.fit).values, structure.fit)
+    first_fits = [_fit_with_restarts(first, start, structure.fit).values for first, start in starts]
+    full_cost = [float(0.5 * np.sum(problem.residual(x) ** 2)) for x in first_fits]
+    for k in np.argsort(full_cost, kind="stable")[:structure.fit.refined_starts]:
+        candidate = _fit_with_restarts(problem, first_fits[k], structure.fit)
         result = candidate if candidate.cost < result.cost else result
     residual, jacobian = problem.residual_and_jacobian(result.values)
     posterior = _posterior(jacobian, problem.data_rows, problem.prior_sd)

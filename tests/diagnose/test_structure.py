@@ -146,6 +146,16 @@ def test_a_split_that_does_not_cut_the_windows_is_one_line(tmp_path):
     assert "\n" not in str(info.value)
 
 
+def test_refining_no_start_is_one_line(tmp_path):
+    path = tmp_path / "structure.yaml"
+    text = default_structure_path().read_text()
+    assert "refined_starts: 2" in text
+    path.write_text(text.replace("refined_starts: 2", "refined_starts: 0"))
+    with pytest.raises(ConfigError, match=r"structure\.yaml: fit\.refined_starts") as info:
+        load_structure_settings(path)
+    assert "\n" not in str(info.value)
+
+
 def test_effect_prior_spreads_are_held_in_si():
     settings = load_structure_settings()
     assert settings.effect_prior_sd["elevator_offset"] == pytest.approx(math.radians(2.0))
