@@ -136,22 +136,16 @@ def test_a_typo_in_the_adequacy_thresholds_is_one_line(tmp_path):
     assert "\n" not in str(info.value)
 
 
-def test_a_split_that_does_not_cut_the_windows_is_one_line(tmp_path):
+@pytest.mark.parametrize("shipped, typo, message", [
+    ("split_windows: [3]", "split_windows: [3, 1]", r"fit\.split_windows: \[3, 1\]: every entry cuts"),
+    ("refined_starts: 2", "refined_starts: 0", r"fit\.refined_starts: expected a positive number"),
+])
+def test_a_fit_setting_out_of_range_is_one_line(tmp_path, shipped, typo, message):
     path = tmp_path / "structure.yaml"
     text = default_structure_path().read_text()
-    assert "split_windows: [3]" in text
-    path.write_text(text.replace("split_windows: [3]", "split_windows: [3, 1]"))
-    with pytest.raises(ConfigError, match=r"structure\.yaml: fit\.split_windows: \[3, 1\]: every entry cuts") as info:
-        load_structure_settings(path)
-    assert "\n" not in str(info.value)
-
-
-def test_refining_no_start_is_one_line(tmp_path):
-    path = tmp_path / "structure.yaml"
-    text = default_structure_path().read_text()
-    assert "refined_starts: 2" in text
-    path.write_text(text.replace("refined_starts: 2", "refined_starts: 0"))
-    with pytest.raises(ConfigError, match=r"structure\.yaml: fit\.refined_starts") as info:
+    assert shipped in text
+    path.write_text(text.replace(shipped, typo))
+    with pytest.raises(ConfigError, match=r"structure\.yaml: " + message) as info:
         load_structure_settings(path)
     assert "\n" not in str(info.value)
 
