@@ -14,6 +14,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -250,12 +251,43 @@ def bench_identify(hours: float = 6.0, seed: int = 2026) -> dict[str, Any]:
             "verdict": d["adequacy"]["verdict"], "target_s": 60, "met_cpu": bool(ours_cpu < 60)}
 
 
-def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027) -> dict[str, Any]:
+def _reference_vehicle(references: int, hours: float, seed: int, folder: Path):
+    """The vehicle as ``lrauv-fdd diagnose --report`` identifies it from ``references`` effect-free second-plant
+    missions given together (`pipeline.diagnose.structure.write_identified_vehicle`, in ``folder``), read back as
+    ``diagnose --vehicle`` reads it; the file's model where it is adequate on them."""
+    from pipeline.calibration_settings import load_calibration_settings
+    from pipeline.diagnose import diagnose_missions
+    from pipeline.diagnose.structure import write_identified_vehicle
+    from pipeline.synth import load_synth_settings
+    from pipeline.synth.second_plant import load_plant_config
+    from pipeline.synth.second_plant_mission import synthesise_plant_mission
+
+    plant, synth, rng, tables = load_plant_config(), load_synth_settings(), np.random.default_rng(seed), []
+    for k in range(references):
+        mission = synthesise_plant_mission(plant, folder / f"reference{k}", np.random.default_rng(int(rng.integers(2**32))),
+                                           start_s=1.6e9 + k * 86400.0, duration_s=hours * 3600.0, settings=synth)
+        vehicle, log_tables = _log_tables(str(mission.log_path))
+        tables.append(log_tables)
+    diagnoses = diagnose_missions(tables, vehicle, load_calibration_settings())
+    for d in (diagnosis.as_json() for diagnosis in diagnoses):
+        print(f"reference {d['mission']}: verdict {d['adequacy']['verdict']}, held-out "
+              f"{d['adequacy']['evidence']['rmse_to_floor_with_speed']:.2f}x the floor with the speed's noise", flush=True)
+    identified = diagnoses[0].structure
+    if identified is None:
+        return vehicle
+    return load_vehicle_config(write_identified_vehicle(identified, vehicle, folder / f"{vehicle.name}.identified.yaml"))
+
+
+def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027, references: int = 0) -> dict[str, Any]:
     """Issue 11's criteria on second-plant missions, from the default tethys.yaml: ``count`` missions with one
     catalogue effect hidden (kind uniform over the catalogue, size from ``configs/synth.yaml``'s prior), the
     effect named within 25 %; ``count`` with none, no catalogue cause named; every one's held-out pitch RMSE
     against 1.5 times its noise floor, the pitch noise's and the one with the logged speed's noise too
-    (`pipeline.diagnose.adequacy.floor_with_speed`). The truth stays here: the diagnosis sees the tables only."""
+    (`pipeline.diagnose.adequacy.floor_with_speed`). The truth stays here: the diagnosis sees the tables only.
+
+    With ``references`` > 0 the same missions are diagnosed from the vehicle file identified from that many
+    further effect-free missions of the plant (their own generator, `_reference_vehicle`): a vehicle engineer's
+    commissioning logs, then ``diagnose --vehicle`` on each deployment."""
     from pipeline.calibration_settings import load_calibration_settings
     from pipeline.diagnose import diagnose_missions
     from pipeline.synth import EffectsRequest, load_synth_settings
@@ -267,6 +299,8 @@ def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027) -> dict[s
     rng = np.random.default_rng(seed)
     named = in_class = quiet = near_floor = near_speed_floor = 0
     start = time.perf_counter()
+    keep = tempfile.TemporaryDirectory()
+    reference = _reference_vehicle(references, hours, seed + 1, Path(keep.name)) if references else None
     for index in range(2 * count):
         kind = str(rng.choice([spec.name for spec in CATALOGUE])) if index < count else None
         request = EffectsRequest(drawn=frozenset({kind})) if kind else EffectsRequest()
@@ -275,7 +309,7 @@ def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027) -> dict[s
                                                start_s=1.7e9, duration_s=hours * 3600.0, settings=synth,
                                                hidden_effects=request)
             vehicle, tables = _log_tables(str(mission.log_path))
-        (diagnosis,) = diagnose_missions([tables], vehicle, settings)
+        (diagnosis,) = diagnose_missions([tables], reference or vehicle, settings)
         d = diagnosis.as_json()
         causes = {c["name"]: c["estimate"] for c in d["causes"]}
         twins = {c["name"]: c for c in d["confounded_with_structure"]}
@@ -297,11 +331,12 @@ def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027) -> dict[s
               f"({'right' if hit else 'wrong'}){f'; not told apart from the structure: {confounded}' if confounded else ''}; verdict {d['adequacy']['verdict']}; held-out RMSE "
               f"{d['heldout'].get('pitch_rmse_deg_after', math.nan):.3f} deg, {ratio:.1f}x the pitch noise, "
               f"{speed_ratio:.2f}x the floor with the speed's noise", flush=True)
-    print(f"{hours:g} h second-plant missions: effect named within 25 % on {named}/{count} (issue 11: >= 8; reported "
+    keep.cleanup()
+    print(f"{hours:g} h second-plant missions{f' from the vehicle identified from {references} reference missions' if references else ''}: effect named within 25 % on {named}/{count} (issue 11: >= 8; reported "
           f"as not told apart from the structure on {in_class}), no cause on {quiet}/{count} without one (>= 9), held-out "
           f"RMSE within 1.5x the pitch noise on {near_floor}/{2 * count}, within 1.5x the floor with the speed's noise on "
           f"{near_speed_floor}/{2 * count}")
-    return {"hours": hours, "seed": seed, "named_within_25pct": named, "effect_in_a_structure_class": in_class,
+    return {"hours": hours, "seed": seed, "references": references, "named_within_25pct": named, "effect_in_a_structure_class": in_class,
             "no_cause_without_effect": quiet,
             "rmse_within_1p5_noise": near_floor, "rmse_within_1p5_floor_with_speed": near_speed_floor, "missions": 2 * count, "seconds": round(time.perf_counter() - start, 1)}
 
@@ -352,12 +387,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("which", choices=["simulate", "ingest", "diagnose", "identify", "seeds", "disturbances", "_plain",
                                           "_synth", "_synth2", "_ingest", "_read"])
     parser.add_argument("args", nargs="*")
+    parser.add_argument("--references", type=int, default=0,
+                        help="seeds: diagnose from the vehicle identified from this many effect-free missions")
     args = parser.parse_args(argv)
     internal = {"_plain": lambda a: _partial_run_seconds(float(a[0])), "_synth": lambda a: _synthesise(float(a[0]), a[1], a[2]),
                 "_synth2": lambda a: _synthesise_second_plant(float(a[0]), a[1], a[2]),
                 "_ingest": lambda a: _ingest(a[0], a[1]), "_read": lambda a: _read_only(a[0])}
     public = {"simulate": bench_simulate, "ingest": bench_ingest, "diagnose": bench_diagnose, "identify": bench_identify,
-              "seeds": bench_seeds, "disturbances": bench_disturbances}
+              "seeds": lambda: bench_seeds(references=args.references), "disturbances": bench_disturbances}
     result = internal[args.which](args.args) if args.which in internal else public[args.which]()
     print(json.dumps(result))
     return 0
