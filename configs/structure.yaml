@@ -85,11 +85,6 @@ coefficients:
     bounds: [0.0, 5.0]
     step: 0.05
     source: "App. B: one 1 kg drop weight; it may be absent (dropped, or another configuration)"
-  elevator_delay:
-    prior_sd: 0.3
-    bounds: [0.0, 2.0]
-    step: 0.05
-    source: "servo and linkage latency and the logging's timing: an LRAUV logs at 2.5 Hz, so a few 0.4 s cycles at most; the catalogue's elevator_lag prior is 1 s for a fault, a vehicle's own latency is a fraction of that"
   rho:
     prior_sd: 3.0
     bounds: [995.0, 1035.0]
@@ -161,7 +156,6 @@ separating_data:            # what would separate the members of a class, for th
   x_g_fixed: "several logs of this vehicle at different battery trims given together, or battery-only pitch tests"
   drop_weight_mass: "a log before and after the drop weight is released"
   rho: "the depth rate with the buoyancy engine at neutral, or a CTD density"
-  elevator_delay: "several logs of this vehicle given together (shared delay, per-log lags), or a bench test of the elevator servo"
   elevator_offset: "speed variation, and several logs given together (a constant is shared, a per-log offset is not)"
   cg_x_offset: "several logs of this vehicle given together (shared x_G, per-log offsets)"
   pitch_damping_scale: "several logs of this vehicle given together (shared M_qq, per-log scale)"

@@ -297,8 +297,8 @@ def confounded_with_structure(causes: Sequence[Cause], structure: StructureIdent
 
     A catalogue effect whose per-log value falls in one equivalence class with a structural coefficient
     identified from the same logs (a lift-slope scale with the fin lift slope, a pitch-damping scale with
-    M_qq, an x_G offset with x_G, a buoyancy offset with ρ, an elevator lag with the elevator delay) is split
-    between the two by their priors alone: it is reported with its class, never as a cause. So is one that several structural coefficients explain
+    M_qq, an x_G offset with x_G, a buoyancy offset with ρ) is split between the two by their priors alone:
+    it is reported with its class, never as a cause. So is one that several structural coefficients explain
     together (an elevator lag with M_q̇, Z_uq and M_uq), with them as its class."""
     if structure is None:
         return tuple(causes), ()

@@ -290,8 +290,8 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     fitted on the split windows, only the ``fit.refined_starts`` lowest in MAP cost on the full windows are fitted
     on them: that fit is the dearer one, and a start far above the others there has never come out best.
 
-    From one log, the log's pitch-damping and lift-slope scales, x_G offset, elevator lag and buoyancy offset are
-    carried into M_q|q|, dCL, x_G,fixed, the elevator delay and ρ (`coefficients_absorbing`): that log sees only their products and sums, and
+    From one log, the log's pitch-damping and lift-slope scales, x_G offset and buoyancy offset are carried
+    into M_q|q|, dCL, x_G,fixed and ρ (`coefficients_absorbing`): that log sees only their products and sums, and
     the fit may have split them anyhow (dCL 9.04 with a lift-slope scale 0.52 on a second-plant mission);
     without them the catalogue afterwards started from a model the fit never flew and ended 1.30 deg off where
     the structural fit held out 0.25 deg. Those estimates and intervals are the carried ones.
@@ -315,9 +315,7 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     laplace_sd = np.sqrt(np.diag(posterior.covariance)) * problem.prior_sd
     correlation = posterior.correlation
     steps = lowo_steps(jacobian, residual, problem.rows, result.values, problem.lower, problem.upper)
-    # A bound that is the file's value (no elevator delay) is where a coefficient the data do not need rests.
-    resting = np.abs(result.values - problem.neutral) <= problem.steps
-    at_bound = estimates_at_bound(problem, result.values) & ~resting
+    at_bound = estimates_at_bound(problem, result.values)
     s = len(structure.coefficients)
     effects = {log.data.mission: dict(zip(EXTENSION_NAMES, map(float, result.values[s + k * len(EXTENSION_NAMES):
                                                                              s + (k + 1) * len(EXTENSION_NAMES)])))
