@@ -332,11 +332,13 @@ def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027, reference
               f"{d['heldout'].get('pitch_rmse_deg_after', math.nan):.3f} deg, {ratio:.1f}x the pitch noise, "
               f"{speed_ratio:.2f}x the floor with the speed's noise", flush=True)
     keep.cleanup()
-    print(f"{hours:g} h second-plant missions{f' from the vehicle identified from {references} reference missions' if references else ''}: effect named within 25 % on {named}/{count} (issue 11: >= 8; reported "
+    source = f" from the vehicle identified from {references} reference missions" if references else ""
+    print(f"{hours:g} h second-plant missions{source}: effect named within 25 % on {named}/{count} (issue 11: >= 8; reported "
           f"as not told apart from the structure on {in_class}), no cause on {quiet}/{count} without one (>= 9), held-out "
           f"RMSE within 1.5x the pitch noise on {near_floor}/{2 * count}, within 1.5x the floor with the speed's noise on "
           f"{near_speed_floor}/{2 * count}")
-    return {"hours": hours, "seed": seed, "references": references, "named_within_25pct": named, "effect_in_a_structure_class": in_class,
+    return {"hours": hours, "seed": seed, "references": references, "named_within_25pct": named,
+            "effect_in_a_structure_class": in_class,
             "no_cause_without_effect": quiet,
             "rmse_within_1p5_noise": near_floor, "rmse_within_1p5_floor_with_speed": near_speed_floor, "missions": 2 * count, "seconds": round(time.perf_counter() - start, 1)}
 

@@ -250,8 +250,8 @@ class WindowProblem:
         # A window whose simulation diverges (a state overflowing, or NaN) is held at ±``fit.diverged_residual``:
         # finite values of any size would overflow the Jacobian and its column norms inside the optimiser.
         out = np.empty((states.shape[0], states.shape[1] * 2 * self.scored.size))
-        _window_residuals_into(states, self.pitch_sensor_offsets(parameter_sets), int(self.scored[0]), self.obs_pitch, self.obs_depth_rate,
-                               self.data.noise_pitch, self.data.noise_depth_rate,
+        _window_residuals_into(states, self.pitch_sensor_offsets(parameter_sets), int(self.scored[0]), self.obs_pitch,
+                               self.obs_depth_rate, self.data.noise_pitch, self.data.noise_depth_rate,
                                self.settings.fit.diverged_residual, out)
         return out
 

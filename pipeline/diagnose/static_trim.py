@@ -298,9 +298,8 @@ def pitch_balance(series: TrimSeries, vehicle: VehicleConfig, settings: StaticTr
 
     tan θ = −x_G0 / z_G − (m_batt / m) x_batt / z_G + x_V ρ ΔV / (m z_G) (module docstring), fitted over the
     quasi-static samples (the logged pitch less the vehicle's ``pitch_sensor_bias``); the regressors are the
-    actuators that moved. Each coefficient is scaled by the
-    vehicle file's z_G (and m / ρ), whose relative uncertainty ``uncertainty.z_g_relative_sd`` widens the
-    interval.
+    actuators that moved. Each coefficient is scaled by the vehicle file's z_G (and m / ρ), whose relative
+    uncertainty ``uncertainty.z_g_relative_sd`` widens the interval.
 
     Returns
     -------
@@ -320,7 +319,8 @@ def pitch_balance(series: TrimSeries, vehicle: VehicleConfig, settings: StaticTr
         names.append("engine")
     if use.sum() < settings.quasi_static.min_samples:
         return ()
-    fit = hac_regression(np.tan(series.pitch[use] - vc.pitch_sensor_bias), np.column_stack([c[use] for c in columns]),
+    fit = hac_regression(np.tan(series.pitch[use] - vc.pitch_sensor_bias),
+                         np.column_stack([c[use] for c in columns]),
                          int(round(settings.quasi_static.hac_max_lag_s / series.dt)))
     sd = settings.uncertainty.z_g_relative_sd
     estimates = []

@@ -288,7 +288,7 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     4.2e5 from the file's values (M_uw near a bound, held out 0.67 deg) and 2.88e4 from the first draw (0.25 deg).
     Several logs given together are not started from draws: each would cost one more joint fit. Of the starts
     fitted on the split windows, only the ``fit.refined_starts`` lowest in MAP cost on the full windows are fitted
-    on them: that fit is the dearer one, and a start far above the others there has never come out best.
+    on them, the dearer fit (what that gained and cost: ``configs/structure.yaml``).
 
     From one log, the log's pitch-damping and lift-slope scales, x_G offset and buoyancy offset are carried
     into M_q|q|, dCL, x_G,fixed and ρ (`coefficients_absorbing`): that log sees only their products and sums, and
