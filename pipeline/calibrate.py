@@ -208,9 +208,7 @@ class WindowProblem:
         """Each set's ``pitch_sensor_bias`` less the one the data's pitch was corrected by [rad], shape (P,):
         the set's sensor reads θ + this where the data's reads θ."""
         rows = np.atleast_2d(np.asarray(parameter_sets, dtype=float))
-        names = [c.name for c in self.coefficients]
-        k = len(self.extension_names)
-        bias = (rows[:, k + names.index("pitch_sensor_bias")] if "pitch_sensor_bias" in names
+        bias = (rows[:, self.names.index("pitch_sensor_bias")] if "pitch_sensor_bias" in self.names
                 else np.full(rows.shape[0], self.vehicle.coefficients.pitch_sensor_bias))
         return bias - self.data.pitch_sensor_bias
 
