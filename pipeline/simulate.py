@@ -320,7 +320,7 @@ def run_segments(vehicle: VehicleConfig | VehicleCoefficients, controls: Control
     elevator = np.empty((len(extensions), controls.n))
     for p, ext in enumerate(extensions):
         offset, backlash, lag = ext.elevator_terms()
-        elevator[p] = actual_elevator(controls.elevator, controls.dt, offset, backlash, lag)
+        elevator[p] = actual_elevator(controls.elevator, controls.dt, offset, backlash, vc.elevator_delay + lag)
     physical = np.stack([ext.physical_terms() for ext in extensions])
     offsets = np.concatenate(([0], np.cumsum(length)[:-1])).astype(np.int64)
     out = np.empty((int(length.sum()), len(STATE_NAMES)))

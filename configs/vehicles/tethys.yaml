@@ -97,6 +97,7 @@ coefficients:
   # the ones its mission synthesiser has flown with from the start, not measured on an MBARI vehicle.
   elevator_rate:      {value: 0.17453292519943295, unit: rad/s, source: "project choice: 10 deg/s elevator servo slew rate"}
   elevator_limit:     {value: 0.2617993877991494,  unit: rad,   source: "project choice: +-15 deg elevator servo travel (inside the 30 deg fin stall angle)"}
+  elevator_delay:     {value: 0.0,    unit: s,     source: "the reference's simulator takes the logged fin angle as the acting one (no latency)"}
   rudder_rate:        {value: 0.17453292519943295, unit: rad/s, source: "project choice: 10 deg/s rudder servo slew rate, as the elevator"}
   rudder_limit:       {value: 0.2617993877991494,  unit: rad,   source: "project choice: +-15 deg rudder servo travel, as the elevator"}
   mass_position_min:  {value: -0.015, unit: m,   source: "project choice: battery travel aft of the centre of buoyancy"}

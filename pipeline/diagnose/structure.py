@@ -53,7 +53,7 @@ from pipeline.mission_data import MissionData
 from pipeline.jit import on_one_blas_thread
 from pipeline.structure_settings import StructureFitSettings, StructureSettings
 from pipeline.vehicle.config import VehicleConfig
-from pipeline.vehicle.extensions import EXTENSION_NAMES, coefficients_absorbing
+from pipeline.vehicle.extensions import CARRIED_BY, EXTENSION_NAMES, coefficients_absorbing
 
 
 @dataclass(frozen=True)
@@ -290,8 +290,9 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     fitted on the split windows, only the ``fit.refined_starts`` lowest in MAP cost on the full windows are fitted
     on them, the dearer fit (what that gained and cost: ``configs/structure.yaml``).
 
-    From one log, the log's pitch-damping and lift-slope scales, x_G offset and buoyancy offset are carried
-    into M_q|q|, dCL, x_G,fixed and ρ (`coefficients_absorbing`): that log sees only their products and sums, and
+    From one log, the log's pitch-damping and lift-slope scales, x_G offset, elevator lag and buoyancy offset are
+    carried into M_q|q|, dCL, x_G,fixed, the elevator delay and ρ (`coefficients_absorbing`): that log sees only
+    their products and sums, and
     the fit may have split them anyhow (dCL 9.04 with a lift-slope scale 0.52 on a second-plant mission);
     without them the catalogue afterwards started from a model the fit never flew and ended 1.30 deg off where
     the structural fit held out 0.25 deg. Those estimates and intervals are the carried ones.
@@ -325,12 +326,17 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     # identified model carries the product, else the catalogue restarts from a model the fit never flew.
     only = next(iter(effects.values())) if len(logs) == 1 else None
     absorbed = coefficients_absorbing(fitted.coefficients, only) if only is not None else {}
+
+    def interval(i: int) -> tuple[float, float]:  # the larger of the jackknife and the Laplace half-widths
+        value = float(result.values[i])
+        high = jackknife_interval(value + steps[:, i], value)[1]
+        half = max(high - value, 1.96 * float(laplace_sd[i]))
+        return value - half, value + half
+
     estimates = []
     for i, prior in enumerate(structure.coefficients):
         value = float(result.values[i])
-        low, high = jackknife_interval(value + steps[:, i], value)
-        half = max(high - value, 1.96 * float(laplace_sd[i]))
-        low, high = value - half, value + half
+        low, high = interval(i)
         if prior.name in absorbed:  # the interval moved with it: the coefficient's own, scaled or shifted
             low, high = sorted(_absorbed_value(fitted, prior.name, end, only) for end in (low, high))
             value = absorbed[prior.name]
@@ -339,6 +345,18 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
                                            (max(low, lower), min(high, upper)), (float(problem.neutral[i]),
                                                                                  prior.prior_sd),
                                            bool(low < lower or high > upper), bool(at_bound[i])))
+    # A coefficient that carries a per-log effect without being fitted itself (the elevator delay) is the file's
+    # value plus the effect, with the effect's interval and prior; an effect resting at its neutral bound (no
+    # lag) is not at a bound.
+    for name in [n for n in absorbed if n not in problem.structure_names]:
+        j = s + EXTENSION_NAMES.index(CARRIED_BY[name])
+        shift = absorbed[name] - float(result.values[j])
+        (low, high), lower, upper = interval(j), float(problem.lower[j]), float(problem.upper[j])
+        resting = abs(float(result.values[j]) - float(problem.neutral[j])) <= float(problem.steps[j])
+        estimates.append(StructureEstimate(name, absorbed[name], vehicle.units.get(name, ""),
+                                           (max(low, lower) + shift, min(high, upper) + shift),
+                                           (shift + float(problem.neutral[j]), float(problem.prior_sd[j])),
+                                           bool(low < lower or high > upper), bool(at_bound[j] and not resting)))
     determined = tuple({name: float(weight) for name, weight in zip(problem.names, row) if abs(weight) >= 0.2}
                        for value, row in zip(posterior.singular, posterior.vt)
                        if value >= structure.identifiability.determined_ratio)

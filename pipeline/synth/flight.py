@@ -807,7 +807,7 @@ def fly(vehicle: VehicleConfig | VehicleCoefficients, plan: FlightPlan, extensio
     first = np.full(len(faults), -1, dtype=np.int64)
     last = np.full(len(faults), -1, dtype=np.int64)
     status, reached = _fly_kernel(
-        vc, settings.gains, settings.noise, settings.contact, np.array(extensions.elevator_terms()),
+        vc, settings.gains, settings.noise, settings.contact, np.array(extensions.elevator_terms()) + [0.0, 0.0, vc.elevator_delay],
         extensions.physical_terms(), float(plan.depth_min), float(plan.depth_max), _steps(plan.speed_change_s, dt),
         np.asarray(plan.speed_values, dtype=np.float64), _steps(plan.heading_change_s, dt),
         np.asarray(plan.heading_values, dtype=np.float64), kinds, _steps([f.start_s for f in faults], dt),

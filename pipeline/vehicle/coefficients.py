@@ -25,6 +25,9 @@ fin_speed_cutoff
 elevator_rate, elevator_limit, rudder_rate, rudder_limit
     Slew rate [rad/s] and travel either side of neutral [rad] of the elevator and rudder servos
     (see `pipeline.vehicle.actuators`).
+elevator_delay
+    Time [s] by which the fin's angle follows the logged elevator on this vehicle (servo and linkage latency,
+    the logging's timing); a catalogue ``elevator_lag`` adds to it (`pipeline.vehicle.extensions.actual_elevator`).
 mass_position_min, mass_position_max, mass_position_rate
     Travel [m] (positive forward) and slew rate [m/s] of the movable battery (the mass shifter).
 speed_per_prop_rate
@@ -116,6 +119,7 @@ class VehicleCoefficients(NamedTuple):
     speed_per_prop_rate: float
     elevator_rate: float
     elevator_limit: float
+    elevator_delay: float
     rudder_rate: float
     rudder_limit: float
     mass_position_min: float

@@ -120,15 +120,22 @@ assert EXTENSION_NAMES == tuple(f.name for f in fields(ModelExtensions))
 assert all(SPECS[name].neutral == value for name, value in NEUTRAL.as_dict().items())
 
 
+CARRIED_BY: Mapping[str, str] = {"Mqq": "pitch_damping_scale", "fin_lift_slope": "lift_slope_scale",
+                                 "x_g_fixed": "cg_x_offset", "elevator_delay": "elevator_lag", "rho": "buoyancy_offset"}
+"""The extension each coefficient of `coefficients_absorbing` carries."""
+
+
 def coefficients_absorbing(coefficients: VehicleCoefficients, extensions: Mapping[str, float]) -> dict[str, float]:
     """The vehicle coefficients [SI] that carry ``extensions``' physical terms (values in SI by name), so that
     the model with them at neutral flies as ``coefficients`` with them did: M_q|q| × pitch_damping_scale,
-    dCL × lift_slope_scale, x_G,fixed + cg_x_offset (exact: the model sees only the product or the sum), and
+    dCL × lift_slope_scale, x_G,fixed + cg_x_offset, the elevator delay + elevator_lag (exact: the model sees only
+    the product or the sum; two pure delays are one), and
     ρ + buoyancy_offset / V (in the buoyancy to within the engine's and the depth term's share of V, a few per
     mille of the offset; the fins' ½ρ changes by 0.3 % per 0.4 kg)."""
     return {"Mqq": coefficients.Mqq * extensions["pitch_damping_scale"],
             "fin_lift_slope": coefficients.fin_lift_slope * extensions["lift_slope_scale"],
             "x_g_fixed": coefficients.x_g_fixed + extensions["cg_x_offset"],
+            "elevator_delay": coefficients.elevator_delay + extensions["elevator_lag"],
             "rho": coefficients.rho + extensions["buoyancy_offset"] / coefficients.volume}
 
 

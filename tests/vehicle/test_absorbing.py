@@ -1,4 +1,4 @@
-"""`coefficients_absorbing`: a vehicle whose coefficients carry the extensions' physical terms flies as the
+"""`coefficients_absorbing`: a vehicle whose coefficients carry the extensions' physical terms and lag flies as the
 vehicle with them (the identified model from one log, `pipeline.diagnose.structure.identify_structure`)."""
 import numpy as np
 
@@ -11,7 +11,8 @@ from pipeline.vehicle.model import STATE_INDEX
 def test_the_absorbed_coefficients_fly_as_the_extensions_did(tethys):
     rng = np.random.default_rng(20261217)
     extensions = ModelExtensions(buoyancy_offset=rng.uniform(-0.5, 0.5), cg_x_offset=rng.uniform(-0.002, 0.002),
-                                 pitch_damping_scale=rng.uniform(0.5, 2.0), lift_slope_scale=rng.uniform(0.5, 2.0))
+                                 pitch_damping_scale=rng.uniform(0.5, 2.0), lift_slope_scale=rng.uniform(0.5, 2.0),
+                                 elevator_lag=rng.uniform(0.1, 1.0))
     manoeuvre = yoyo_manoeuvre(tethys.coefficients, 600.0, 0.4)
     run = lambda vehicle, e: simulate(vehicle, manoeuvre.controls, manoeuvre.measured[0], extensions=e,  # noqa: E731
                                       measured=manoeuvre.measured, forced_states=DEFAULT_FORCED_STATES)
