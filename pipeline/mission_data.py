@@ -186,18 +186,20 @@ def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: Calibr
 
 def density_volume(vehicle: VehicleConfig, temperature_c: np.ndarray, practical_salinity: np.ndarray,
                    depth_m: np.ndarray) -> np.ndarray:
-    """The buoyancy of the water's changing density as a volume [m³], relative to the log's median density:
-    V (ρ − median ρ) / ρ_file, so that ρ_file g (V + this) = g V (ρ_file + ρ − median ρ) in Eq. 2.3's buoyancy.
+    """The buoyancy of the water's density as a volume [m³], relative to the vehicle's ``ballast_density``:
+    V (ρ − ρ_ballast) / ρ_file, so that ρ_file g (V + this) = g V (ρ_file + ρ − ρ_ballast) in Eq. 2.3's buoyancy.
 
     ρ is the in-situ density from the CTD (`pipeline.seawater.in_situ_density`); zero where the log has no CTD
     or a sample is missing. A pycnocline of 1.5 kg/m³ moves a Tethys's buoyancy by 0.2 kg, as much as the
-    catalogue's buoyancy offsets; a constant density is a constant buoyancy, the ``buoyancy_offset``
-    extension's, hence the median."""
+    catalogue's buoyancy offsets. The reference is the vehicle's, not the log's: relative to each log's median
+    density, logs of one vehicle flown over different depths of the same water differed in buoyancy by
+    V × (their medians' difference), and a vehicle file identified on one of them named a buoyancy offset of
+    0.02-0.10 kg on effect-free others (`python -m pipeline.bench seeds --references 1`)."""
     vc = vehicle.coefficients
     if not (np.isfinite(temperature_c) & np.isfinite(practical_salinity)).any():
         return np.zeros(np.shape(depth_m))
     density = in_situ_density(temperature_c, practical_salinity, depth_m, vc.rho, vc.g)
-    change = vc.volume * (density - np.nanmedian(density)) / vc.rho
+    change = vc.volume * (density - vc.ballast_density) / vc.rho
     return np.where(np.isfinite(change), change, 0.0)
 
 

@@ -106,3 +106,4 @@ coefficients:
 
   # --- sensors ---------------------------------------------------------------------------------------
   pitch_sensor_bias:  {value: 0.0,    unit: rad, source: "project choice: the attitude sensor taken as aligned with the hull; the reference states no mounting bias"}
+  ballast_density:    {value: 1025.0, unit: kg/m3, source: "project choice: the density rho refers to (App. A: sea water density); with a CTD the water's departure from it moves the buoyancy"}

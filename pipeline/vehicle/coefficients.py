@@ -37,6 +37,10 @@ pitch_sensor_bias
     equations of motion never see it; the logged pitch is corrected by it (`pipeline.mission_data.mission_data`)
     and the simulated pitch is compared with the log through it (`pipeline.calibrate.WindowProblem`), the
     sensor-bias term of a flight-test data-compatibility check.
+ballast_density
+    In-situ sea-water density [kg/m³] the buoyancy of ``rho`` and ``volume`` refers to where a log has a CTD:
+    the water's departure from it is a buoyancy change (`pipeline.mission_data.density_volume`). A constant of
+    the vehicle, so that the same water gives the same buoyancy on every log.
 """
 from __future__ import annotations
 
@@ -126,3 +130,4 @@ class VehicleCoefficients(NamedTuple):
     mass_position_max: float
     mass_position_rate: float
     pitch_sensor_bias: float
+    ballast_density: float

@@ -52,10 +52,10 @@ def test_the_ctd_reaches_the_state_table_and_gives_the_density(tmp_path, tethys,
     rho = in_situ_density(state["temperature"].to_numpy(), state["salinity"].to_numpy(), state["z"].to_numpy(),
                           vc.rho, vc.g)
     change = density_volume(tethys, state["temperature"].to_numpy(), state["salinity"].to_numpy(), state["z"].to_numpy())
-    # the buoyancy the volume stands for is the density's change from the log's median, in the file's density;
-    # none where the CTD has no sample
+    # the buoyancy the volume stands for is the density's departure from the vehicle's ballast density, in the
+    # file's density; none where the CTD has no sample
     measured = np.isfinite(rho)
-    np.testing.assert_allclose(change[measured] * vc.rho, vc.volume * (rho[measured] - np.median(rho[measured])),
+    np.testing.assert_allclose(change[measured] * vc.rho, vc.volume * (rho[measured] - vc.ballast_density),
                                rtol=1e-9, atol=1e-12)
     assert (change[~measured] == 0.0).all() and (~measured).sum() < 10
     assert np.ptp(rho[np.isfinite(rho)]) > 0.3  # the thermocline moves the density by tenths of a kg/m3
@@ -68,6 +68,22 @@ def test_sea_water_density_matches_the_check_values_of_the_equation_of_state():
     np.testing.assert_allclose(rho, [1028.106, 1023.343], atol=0.005)
     deeper = in_situ_density(np.array([10.0, 10.0]), np.array([35.0, 35.0]), np.array([0.0, 100.0]), 1025.0, 9.80665)
     assert 0.40 < deeper[1] - deeper[0] < 0.50  # sea water's compressibility: about 0.45 kg/m3 per 100 m
+
+
+def test_the_same_water_gives_the_same_buoyancy_on_logs_flown_over_different_depths(tethys):
+    """Two logs of one vehicle in one water column, a shallow yo-yo and a deep one (envelopes drawn): where they
+    pass the same depth, the buoyancy the density stands for is the same. Relative to each log's median density
+    it was not, by the volume times the medians' difference."""
+    rng = np.random.default_rng(20261222)
+    centre, width, warm, cold, salinity = (rng.uniform(25, 45), rng.uniform(4, 12), rng.uniform(14, 19),
+                                           rng.uniform(9, 12), rng.uniform(33.2, 34.0))
+    column = lambda z: cold + (warm - cold) * 0.5 * (1 - np.tanh((z - centre) / width))  # noqa: E731
+    shared = rng.uniform(centre - width, centre + width)
+    shallow = np.append(np.linspace(2.0, centre, 200), shared)
+    deep = np.append(np.linspace(centre, rng.uniform(80.0, 150.0), 200), shared)
+    change = [density_volume(tethys, column(z), np.full(z.size, salinity), z)[-1] for z in (shallow, deep)]
+    assert abs(np.median(column(shallow)) - np.median(column(deep))) > 1.0  # the medians' water differs
+    assert change[0] == pytest.approx(change[1], rel=1e-12, abs=1e-15)
 
 
 def test_a_log_without_a_ctd_keeps_one_density(tethys):
