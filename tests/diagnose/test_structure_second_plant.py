@@ -59,3 +59,13 @@ def test_the_floor_counts_the_speed_sensors_noise_of_a_plant_it_did_not_model(id
     evidence = result["adequacy"]["evidence"]
     assert evidence["speed_noise_m_s"] == pytest.approx(load_synth_settings().flight.noise.speed, rel=0.15), context
     assert evidence["noise_floor_with_speed_deg"] > 1.2 * evidence["noise_floor_deg"], f"{context}: {evidence}"
+
+
+def test_the_identified_model_carries_the_logs_elevator_lag_as_the_vehicles_delay(identified):
+    """From one log a lag of the elevator is the vehicle's delay (`elevator_delay`, 0 in tethys.yaml), carried into
+    the identified model with the lag's interval: the catalogue on that model names no lag beside it."""
+    _, result, structure, context = identified
+    delay = structure["elevator_delay"]
+    assert delay["prior"]["centre"] == 0.0 and delay["unit"] == "s", context
+    assert delay["ci95"][0] <= delay["estimate"] <= delay["ci95"][1] and not delay["at_bound"], context
+    assert "elevator_lag" not in {cause["name"] for cause in result["causes"]}, context
