@@ -43,7 +43,10 @@ def test_the_vehicle_structure_is_identified_from_all_its_missions_and_the_calib
         assert calibration.vehicle_files == tuple(str(p) for p in tethys.files)
         changed = {n for n, v in identified.coefficients._asdict().items() if v != getattr(tethys.coefficients, n)}
         assert changed and changed <= {c.name for c in calibration.structure}
-        assert abs(calibration.vehicle_model(tethys).coefficients.Muw) < 0.25 * tethys.coefficients.Muw
+        # A mission on which the jointly identified model is not adequate has its structure identified again from
+        # its own log, and one log scatters M_uw more: -29.4 to +7.6 about the plant's 0 on the six such missions
+        # here, against -25.4 from all twelve.
+        assert abs(calibration.vehicle_model(tethys).coefficients.Muw) < tethys.coefficients.Muw / 3.0
     # the vehicle file and one stored calibration simulate the residuals the evaluation scored
     calibration = calibrations[0]
     data = Path(second_plant_evaluated["data"])
