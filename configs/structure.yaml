@@ -106,8 +106,13 @@ effect_prior_sd:          # in each extension's unit (pipeline/vehicle/extension
 fit:                        # the joint MAP fit (pipeline/diagnose/structure.py)
   max_windows_per_log: 40   # fitted windows per log in the structural fit, evenly spread (40 min of 60 s
                             # windows; the catalogue afterwards fits on all of them)
-  max_logs_per_vehicle: 12  # an archive's logs of one vehicle that identify its structure, evenly spread in time:
-                            # twelve 1 h logs with 40 windows each took 235 s CPU, and the fit grows with the logs
+  max_windows_per_vehicle: 240  # and of all the logs fitted together, shared evenly (twelve 1 h logs: 20 each, 4 h of
+                            # flight for a dozen shared coefficients): the joint fit's cost grows with its windows,
+                            # what it learns of the shared structure much less. The second-plant test archive
+                            # (tests/classify, 12 missions), with this and runner's `refining` together: evaluated
+                            # in 408 s CPU against 800 s with 40 a log, M_uw -23.6 against -25.4 (the plant's: 0),
+                            # LOMO AUC simulated 0.969 / combined 0.961 against 0.966 / 0.956
+  max_logs_per_vehicle: 12  # an archive's logs of one vehicle that identify its structure, evenly spread in time
   max_nfev: 40              # evaluations of the joint fit (least_squares max_nfev), per start
   max_restarts: 4           # the fit starts again from where it stopped; a restart is kept where it lowers the
   restart_gain: 0.1         # cost by more than this fraction. From a model 20 deg off, least_squares stops on ftol

@@ -64,7 +64,7 @@ from pipeline.diagnose import Diagnosis, PreparedLog, diagnose_prepared, prepare
 from pipeline.diagnose.structure import write_identified_vehicle
 from pipeline.errors import ArchiveError, CalibrationError, LrauvFddError
 from pipeline.package import code_version as current_code_version
-from pipeline.structure_settings import StructureSettings, default_structure_path
+from pipeline.structure_settings import StructureSettings, default_structure_path, load_structure_settings, refining
 from pipeline.vehicle.config import VehicleConfig, default_vehicle_path, load_vehicle_config, vehicle_for
 
 
@@ -98,10 +98,12 @@ def tabulate(log: LogIdentity, vehicle: VehicleConfig, *, faults: Sequence[Fault
 
 
 def calibrate(tables: MissionTables, vehicle: VehicleConfig, settings: CalibrationSettings, *,
-              code_version: str, excluded: np.ndarray | None = None) -> tuple[Diagnosis, Calibration]:
+              code_version: str, excluded: np.ndarray | None = None,
+              structure: StructureSettings | None = None) -> tuple[Diagnosis, Calibration]:
     """Diagnose the mission and take its calibrated model (`pipeline.diagnose.diagnose_prepared`). The fault
     catalogue is never read; ``excluded`` samples are ruled out beside (only `label_comparison` passes any)."""
-    (diagnosis,) = diagnose_prepared([prepare_log(tables, vehicle, settings, excluded=excluded)], vehicle, settings)
+    (diagnosis,) = diagnose_prepared([prepare_log(tables, vehicle, settings, excluded=excluded)], vehicle, settings,
+                                     structure)
     return diagnosis, diagnosis.calibration(code_version=code_version)
 
 
@@ -175,13 +177,16 @@ def cached_calibration(tables: MissionTables, vehicle: VehicleConfig, settings: 
                        excluded: np.ndarray | None = None, vehicle_file: VehicleConfig | None = None) -> Calibration:
     """The mission's calibrated model, from the cache when its key matches, else by `calibrate` on
     ``vehicle``; where ``vehicle`` derives from ``vehicle_file`` (`archive_vehicle`), the calibration is
-    stored as one of ``vehicle_file`` (`Calibration.on_file`)."""
+    stored as one of ``vehicle_file`` (`Calibration.on_file`), and a structure identified again from this log
+    alone starts from that one (`refining`)."""
     mission = str(tables.metadata.get("mission_id", "mission"))
     folder = cache_dir / mission / calibration_key(tables, vehicle, settings_path, code_version, excluded)
     path = folder / f"{mission}.calibration.yaml"
     if path.exists():
         return Calibration.read(path)
-    _, calibration = calibrate(tables, vehicle, settings, code_version=code_version, excluded=excluded)
+    structure = refining(load_structure_settings()) if vehicle_file is not None else None
+    _, calibration = calibrate(tables, vehicle, settings, code_version=code_version, excluded=excluded,
+                               structure=structure)
     if vehicle_file is not None:
         calibration = calibration.on_file(vehicle_file, vehicle)
     calibration.write(folder)
@@ -224,7 +229,8 @@ def archive_vehicle(missions: Sequence[MissionTables], vehicle: VehicleConfig, s
 
 def label_comparison(tables: MissionTables, vehicle: VehicleConfig, calibration: Calibration, frame: pd.DataFrame,
                      settings: CalibrationSettings, classifier: ClassifierSettings, cache_dir: Path, *,
-                     settings_path: Path, code_version: str) -> dict[str, Any] | None:
+                     settings_path: Path, code_version: str,
+                     vehicle_file: VehicleConfig | None = None) -> dict[str, Any] | None:
     """The label-free ``calibration`` of a mission beside one calibrated with its catalogued fault samples ruled
     out (`pipeline.calibration_labels`), ``frame`` being the label-free residuals; None without catalogued faults
     (the labelled calibration would be the same computation). The labelled calibration is cached as the other."""
@@ -232,7 +238,7 @@ def label_comparison(tables: MissionTables, vehicle: VehicleConfig, calibration:
     if not catalogued.any():
         return None
     labelled = cached_calibration(tables, vehicle, settings, cache_dir, settings_path=settings_path,
-                                  code_version=code_version, excluded=catalogued)
+                                  code_version=code_version, excluded=catalogued, vehicle_file=vehicle_file)
     free_windows, labelled_windows = prepare_log(tables, vehicle, settings), prepare_log(tables, vehicle, settings,
                                                                                         excluded=catalogued)
     rmse = tuple(heldout_pitch_rmse_deg(c, vehicle, labelled_windows, settings) for c in (calibration, labelled))
@@ -439,7 +445,7 @@ def evaluate_archive(archive_root: str | Path, *, faults: str | Path | None = No
             try:
                 comparison = label_comparison(tables, mission_vehicle_, calibration, frame, calibration_settings_,
                                               settings, data_dir / "calibration", settings_path=settings_path,
-                                              code_version=code_version)
+                                              code_version=code_version, vehicle_file=vehicle_file)
             except Exception as exc:  # noqa: BLE001 - a failed check is reported; the mission stays evaluated
                 failed.append({"mission": entry.mission_id, "stage": "label comparison", "error": one_line(exc)})
                 bar.line(f"{entry.mission_id}: label comparison FAILED: {one_line(exc)}")

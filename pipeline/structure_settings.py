@@ -9,7 +9,7 @@ like every extension value inside the library.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Mapping
@@ -38,7 +38,8 @@ class StructureFitSettings:
     """The joint MAP fit (``fit:``).
 
     ``max_windows_per_log``: at most this many of a log's fitted windows, evenly spread, enter the
-    structural fit (the catalogue afterwards uses them all); ``max_logs_per_vehicle``: at most this many of an
+    structural fit (the catalogue afterwards uses them all), and at most ``max_windows_per_vehicle`` of all the
+    logs given together, shared evenly among them; ``max_logs_per_vehicle``: at most this many of an
     archive's logs of one vehicle, evenly spread in time, identify its structure
     (`pipeline.diagnose.vehicle_structure`); ``max_nfev``: evaluations of the joint fit;
     ``xtol``: its step tolerance relative to the size of the parameter vector; ``max_restarts``: the fit
@@ -51,6 +52,7 @@ class StructureFitSettings:
     """
 
     max_windows_per_log: int
+    max_windows_per_vehicle: int
     max_logs_per_vehicle: int
     max_nfev: int
     xtol: float
@@ -107,6 +109,13 @@ class StructureSettings:
     separating_data: Mapping[str, str]
     adequacy: AdequacySettings
     source: Path | None = None
+
+
+def refining(structure: StructureSettings) -> StructureSettings:
+    """``structure`` for identifying again, from one log, a structure already identified from the vehicle's logs
+    together: no prior draws. They guard a start far from the vehicle (the file of another one, M_uw near its bound
+    from the file's values); the vehicle's own identified structure is the informed start that one log refines."""
+    return replace(structure, fit=replace(structure.fit, prior_draws=0))
 
 
 def default_structure_path() -> Path:
@@ -166,6 +175,7 @@ def load_structure_settings(path: str | Path | None = None) -> StructureSettings
         raise ConfigError(path, "separating_data: expected a mapping")
     fit = typed_section(data, "fit", StructureFitSettings, path)
     _positive(path, "fit.max_windows_per_log", fit.max_windows_per_log)
+    _positive(path, "fit.max_windows_per_vehicle", fit.max_windows_per_vehicle)
     _positive(path, "fit.max_logs_per_vehicle", fit.max_logs_per_vehicle)
     _positive(path, "fit.max_nfev", fit.max_nfev)
     _positive(path, "fit.restart_gain", fit.restart_gain)

@@ -211,12 +211,13 @@ def prepare_log(tables: MissionTables, vehicle: VehicleConfig, settings: Calibra
     return PreparedLog(data, trim_windows(vehicle, data, select_windows(data, settings), settings))
 
 
-def structure_windows(prepared: PreparedLog, structure: StructureSettings) -> LogWindows:
-    """The log's fitted windows that enter the structural fit: at most ``fit.max_windows_per_log``, evenly
-    spread over the log (the catalogue afterwards fits on all of them)."""
+def structure_windows(prepared: PreparedLog, structure: StructureSettings, logs: int = 1) -> LogWindows:
+    """The log's fitted windows that enter the structural fit, evenly spread over the log (the catalogue
+    afterwards fits on all of them): at most ``fit.max_windows_per_log``, and its share of
+    ``fit.max_windows_per_vehicle`` when ``logs`` logs are fitted together."""
     starts = prepared.windows.fit_starts
-    return LogWindows(prepared.data, starts[evenly_spread(starts.size, structure.fit.max_windows_per_log)],
-                      prepared.windows.length)
+    cap = min(structure.fit.max_windows_per_log, max(1, structure.fit.max_windows_per_vehicle // logs))
+    return LogWindows(prepared.data, starts[evenly_spread(starts.size, cap)], prepared.windows.length)
 
 
 def vehicle_structure(prepared: Sequence[PreparedLog], vehicle: VehicleConfig, settings: CalibrationSettings,
@@ -239,7 +240,8 @@ def vehicle_structure(prepared: Sequence[PreparedLog], vehicle: VehicleConfig, s
     if not any(_screen(vehicle, p, settings, structure) is not None for p in prepared):
         return None
     chosen = [prepared[i] for i in evenly_spread(len(prepared), structure.fit.max_logs_per_vehicle)]
-    return identify_structure(vehicle, [structure_windows(p, structure) for p in chosen], settings, structure)
+    return identify_structure(vehicle, [structure_windows(p, structure, len(chosen)) for p in chosen], settings,
+                              structure)
 
 
 def diagnose_missions(tables: Sequence[MissionTables], vehicle: VehicleConfig, settings: CalibrationSettings,
@@ -264,7 +266,8 @@ def diagnose_prepared(prepared: Sequence[PreparedLog], vehicle: VehicleConfig, s
     failing = [i for i, c in enumerate(first) if c.failed and c.evidence is not None]
     identification, second = None, {}
     if failing:
-        identification = identify_structure(vehicle, [structure_windows(prepared[i], structure) for i in failing],
+        identification = identify_structure(vehicle, [structure_windows(prepared[i], structure, len(failing))
+                                                      for i in failing],
                                             settings, structure)
         second = {i: _calibrate(identification.vehicle, prepared[i].data, prepared[i].windows, settings, structure,
                                 identification) for i in failing}

@@ -44,8 +44,9 @@ def test_the_vehicle_structure_is_identified_from_all_its_missions_and_the_calib
         changed = {n for n, v in identified.coefficients._asdict().items() if v != getattr(tethys.coefficients, n)}
         assert changed and changed <= {c.name for c in calibration.structure}
         # A mission on which the jointly identified model is not adequate has its structure identified again from
-        # its own log, and one log scatters M_uw more: -29.4 to +7.6 about the plant's 0 on the six such missions
-        # here, against -25.4 from all twelve.
+        # its own log, and one log scatters M_uw more: -16.1 to -1.0 about the plant's 0 on the four such missions
+        # here, against -23.6 from all twelve (before the windows were shared among the logs and the refit started
+        # from the identified structure only: -29.4 to +7.6 on six, -25.4).
         assert abs(calibration.vehicle_model(tethys).coefficients.Muw) < tethys.coefficients.Muw / 3.0
     # the vehicle file and one stored calibration simulate the residuals the evaluation scored
     calibration = calibrations[0]

@@ -9,16 +9,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.calibrate import FitResult
+from pipeline.calibrate import FitResult, WindowSelection
 from pipeline.calibration import Calibration
 from pipeline.archive import identify_log, log_entry
 from pipeline.calibration_settings import load_calibration_settings
-from pipeline.diagnose import confounded_with_structure, diagnose_missions
+from pipeline.diagnose import PreparedLog, confounded_with_structure, diagnose_missions, structure_windows
 from pipeline.diagnose.selection import Cause
 from pipeline.diagnose.structure import StructureIdentification, _classes, _posterior, explained_by_structure
 from pipeline.cli import main
 from pipeline.runner import tabulate
-from pipeline.structure_settings import CoefficientPrior, default_structure_path, load_structure_settings
+from pipeline.structure_settings import CoefficientPrior, default_structure_path, load_structure_settings, refining
 from pipeline.errors import ConfigError
 from pipeline.vehicle.config import load_vehicle_config
 
@@ -139,6 +139,8 @@ def test_a_typo_in_the_adequacy_thresholds_is_one_line(tmp_path):
 @pytest.mark.parametrize("shipped, typo, message", [
     ("split_windows: [3]", "split_windows: [3, 1]", r"fit\.split_windows: \[3, 1\]: every entry cuts"),
     ("refined_starts: 2", "refined_starts: 0", r"fit\.refined_starts: expected a positive number"),
+    ("max_windows_per_vehicle: 240", "max_windows_per_vehicle: 0",
+     r"fit\.max_windows_per_vehicle: expected a positive number"),
 ])
 def test_a_fit_setting_out_of_range_is_one_line(tmp_path, shipped, typo, message):
     path = tmp_path / "structure.yaml"
@@ -148,6 +150,24 @@ def test_a_fit_setting_out_of_range_is_one_line(tmp_path, shipped, typo, message
     with pytest.raises(ConfigError, match=r"structure\.yaml: " + message) as info:
         load_structure_settings(path)
     assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("logs", [1, 5, 12, 500])
+def test_logs_fitted_together_share_the_vehicles_windows_evenly(logs):
+    structure = load_structure_settings()
+    per_log, per_vehicle = structure.fit.max_windows_per_log, structure.fit.max_windows_per_vehicle
+    prepared = PreparedLog(None, WindowSelection(150, np.arange(0, 100 * 150, 150), np.zeros(0, int), {}))
+    starts = structure_windows(prepared, structure, logs).starts
+    assert starts.size == min(per_log, max(1, per_vehicle // logs)) and np.unique(starts).size == starts.size
+    assert starts.size * min(logs, per_vehicle) <= per_vehicle  # one window each at least, beyond the cap
+    assert starts[0] == 0 and starts[-1] >= 50 * 150 or starts.size == 1  # spread over the log, not its start
+
+
+def test_a_structure_identified_again_from_one_log_starts_only_from_the_vehicles():
+    structure = load_structure_settings()
+    again = refining(structure)
+    assert structure.fit.prior_draws > 0 and again.fit.prior_draws == 0
+    assert replace(again, fit=structure.fit) == structure  # nothing else differs
 
 
 def test_effect_prior_spreads_are_held_in_si():
