@@ -346,6 +346,22 @@ def _version_description(evaluation: ClassifierEvaluation, promote: bool, champi
             f"{decision} {against}{race}.")
 
 
+_DATASETS: dict[tuple[str, str], Any] = {}
+
+
+def _training_dataset(training: pd.DataFrame, name: str, digest: str) -> Any:
+    """The MLflow dataset of a training set, made once per content digest (`training_digest`) and name in this
+    process: MLflow infers its schema value by value in Python (5 s for 100,000 rows of the residual columns),
+    and every classifier of one evaluation logs the same training set. Only the last one is kept."""
+    import mlflow
+
+    key = (digest, name)
+    if key not in _DATASETS:
+        _DATASETS.clear()
+        _DATASETS[key] = mlflow.data.from_pandas(training, name=name, targets="fault", digest=digest)
+    return _DATASETS[key]
+
+
 def log_classifier(fit: ClassifierFit, evaluation: ClassifierEvaluation, *, tracking_uri: str, experiment: str,
                    code_version: str, params: Mapping[str, Any], figures_dir: str | Path,
                    tags: Mapping[str, str] | None = None, settings: ClassifierSettings | None = None) -> ClassifierRun:
@@ -412,8 +428,7 @@ def log_classifier(fit: ClassifierFit, evaluation: ClassifierEvaluation, *, trac
                 mlflow.log_params(logged)
                 for key, value in long_values.items():
                     mlflow.log_dict(value, f"params/{key}.json")
-                dataset = mlflow.data.from_pandas(training, name=f"training set ({len(fit.missions)} missions)",
-                                                  targets="fault", digest=data_digest)
+                dataset = _training_dataset(training, f"training set ({len(fit.missions)} missions)", data_digest)
                 with _integer_labels_never_missing():
                     mlflow.log_input(dataset, context="training")
                 mlflow.log_dict({"missions": list(fit.missions)}, "missions.json")
