@@ -6,12 +6,49 @@ force-term functions into the integrator so that the coefficient struct is not c
 (about 1.5× faster, at the price of a longer first compilation, which ``cache=True`` keeps to once).
 """
 import functools
+import os
+import shutil
+import time
+from pathlib import Path
 from typing import Callable, TypeVar
 
+from numba import config as numba_config
 from numba import njit
+from numba.misc.appdirs import user_cache_dir
 from threadpoolctl import threadpool_limits
 
+from pipeline.package import source_digest
+
 Result = TypeVar("Result")
+
+
+def kernel_cache_dir() -> Path | None:
+    """Where the compiled kernels are cached: a folder named by the digest of every ``pipeline`` source, under
+    ``NUMBA_CACHE_DIR`` when it is set, else beside the sources, else in the user's cache; None (Numba's own
+    choice) when none is writable.
+
+    Numba keys a cached function on its own file's timestamp alone, and the force terms inlined into the
+    integrators come from other files: after an edit to ``pipeline/vehicle/model.py`` the kernel cached for
+    ``pipeline/simulate.py`` went on flying the old equations."""
+    bases = [os.environ.get("NUMBA_CACHE_DIR"), Path(__file__).resolve().parent / "__pycache__",
+             user_cache_dir("lrauv-fdd")]
+    for base in filter(None, bases):
+        folder = Path(base) / f"numba-{source_digest()}"
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError:
+            continue
+        if os.access(folder, os.W_OK):
+            for older in folder.parent.glob("numba-*"):  # a day unused: the cache of sources since edited
+                if older != folder and time.time() - older.stat().st_mtime > 86400.0:
+                    shutil.rmtree(older, ignore_errors=True)
+            return folder
+    return None
+
+
+_CACHE = kernel_cache_dir()
+if _CACHE is not None:  # read by Numba when each cached function is decorated, below and in every module after
+    numba_config.CACHE_DIR = str(_CACHE)
 
 kernel = njit(cache=True, error_model="numpy", inline="always")
 

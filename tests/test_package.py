@@ -29,6 +29,17 @@ def test_the_source_digest_changes_with_any_source_and_with_nothing_else(tmp_pat
     assert source_digest(copy) != source_digest()
 
 
+def test_compiled_kernels_are_cached_under_the_digest_of_every_source():
+    # Numba alone keys a kernel on its own file: simulate's integrator outlived an edit to the force terms it inlines
+    import numba
+
+    from pipeline.jit import kernel_cache_dir
+
+    folder = kernel_cache_dir()
+    assert folder is not None and folder.name == f"numba-{source_digest()}"
+    assert numba.config.CACHE_DIR == str(folder)
+
+
 def test_a_cached_calibration_is_not_reused_by_another_code_version(tmp_path, tethys):
     spec = MissionSpec(tethys, 1.7e9, 1800.0, load_synth_settings(), EffectsRequest())
     mission = synthesise_mission(spec, tmp_path / "archive", np.random.default_rng(4))
