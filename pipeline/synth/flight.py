@@ -806,8 +806,10 @@ def fly(vehicle: VehicleConfig | VehicleCoefficients, plan: FlightPlan, extensio
     kinds = np.array([f.code for f in faults], dtype=np.int64)
     first = np.full(len(faults), -1, dtype=np.int64)
     last = np.full(len(faults), -1, dtype=np.int64)
+    # the vehicle's own elevator delay adds to a catalogue lag, as in `pipeline.simulate.run_segments`
+    offset, backlash, lag = extensions.elevator_terms()
     status, reached = _fly_kernel(
-        vc, settings.gains, settings.noise, settings.contact, np.array(extensions.elevator_terms()) + [0.0, 0.0, vc.elevator_delay],
+        vc, settings.gains, settings.noise, settings.contact, np.array([offset, backlash, vc.elevator_delay + lag]),
         extensions.physical_terms(), float(plan.depth_min), float(plan.depth_max), _steps(plan.speed_change_s, dt),
         np.asarray(plan.speed_values, dtype=np.float64), _steps(plan.heading_change_s, dt),
         np.asarray(plan.heading_values, dtype=np.float64), kinds, _steps([f.start_s for f in faults], dt),

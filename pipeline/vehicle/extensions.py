@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import TYPE_CHECKING, Mapping
+from typing import TYPE_CHECKING, Callable, Mapping
 
 import numpy as np
 
@@ -120,8 +120,15 @@ assert EXTENSION_NAMES == tuple(f.name for f in fields(ModelExtensions))
 assert all(SPECS[name].neutral == value for name, value in NEUTRAL.as_dict().items())
 
 
-CARRIED_BY: Mapping[str, str] = {"Mqq": "pitch_damping_scale", "fin_lift_slope": "lift_slope_scale",
-                                 "x_g_fixed": "cg_x_offset", "elevator_delay": "elevator_lag", "rho": "buoyancy_offset"}
+_CARRIERS: Mapping[str, tuple[str, Callable[[VehicleCoefficients, float], float]]] = {
+    "Mqq": ("pitch_damping_scale", lambda c, scale: c.Mqq * scale),
+    "fin_lift_slope": ("lift_slope_scale", lambda c, scale: c.fin_lift_slope * scale),
+    "x_g_fixed": ("cg_x_offset", lambda c, offset: c.x_g_fixed + offset),
+    "elevator_delay": ("elevator_lag", lambda c, lag: c.elevator_delay + lag),
+    "rho": ("buoyancy_offset", lambda c, offset: c.rho + offset / c.volume),
+}
+
+CARRIED_BY: Mapping[str, str] = {name: extension for name, (extension, _) in _CARRIERS.items()}
 """The extension each coefficient of `coefficients_absorbing` carries."""
 
 
@@ -132,11 +139,7 @@ def coefficients_absorbing(coefficients: VehicleCoefficients, extensions: Mappin
     the product or the sum; two pure delays are one), and
     ρ + buoyancy_offset / V (in the buoyancy to within the engine's and the depth term's share of V, a few per
     mille of the offset; the fins' ½ρ changes by 0.3 % per 0.4 kg)."""
-    return {"Mqq": coefficients.Mqq * extensions["pitch_damping_scale"],
-            "fin_lift_slope": coefficients.fin_lift_slope * extensions["lift_slope_scale"],
-            "x_g_fixed": coefficients.x_g_fixed + extensions["cg_x_offset"],
-            "elevator_delay": coefficients.elevator_delay + extensions["elevator_lag"],
-            "rho": coefficients.rho + extensions["buoyancy_offset"] / coefficients.volume}
+    return {name: carry(coefficients, extensions[extension]) for name, (extension, carry) in _CARRIERS.items()}
 
 
 @kernel
