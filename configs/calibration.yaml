@@ -85,6 +85,11 @@ selection:
   max_causes: 4            # selection stops here: each further round costs several fits of many parameters
   timing_resolution_s: 0.4 # logged controls are timed to within one log cycle: a uniform error of this
                            # full width enters every interval through each estimate's sensitivity to a delay
+  pitch_sensor_sd_deg: 0.5 # s.d. of the attitude sensor's pitch bias relative to the one the vehicle file's model
+                           # was fitted with (ours: AHRS alignment is repeatable to a few tenths of a degree between
+                           # deployments, and no public Tethys figure states it). It enters every interval through
+                           # each estimate's sensitivity to a pitch offset; a cause whose interval then holds its
+                           # neutral value is not told apart from the sensor's bias, and is not named
   model_form_fraction: 0.02  # s.d. of the model-form error common to all windows, as a fraction of the
                            # estimate's departure from neutral: on synthesised missions the estimator's
                            # simplifications (forced smoothed speed, smoothed initial states, 2.5 Hz controls)

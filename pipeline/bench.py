@@ -314,6 +314,8 @@ def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027, reference
         causes = {c["name"]: c["estimate"] for c in d["causes"]}
         twins = {c["name"]: c for c in d["confounded_with_structure"]}
         confounded = ", ".join(f"{n} {c['estimate']:.3g} ~ {' ~ '.join(c['class'])}" for n, c in twins.items())
+        uncertain = ", ".join(f"{c['name']} {c['estimate']:.3g} [{c['ci95'][0]:.3g}, {c['ci95'][1]:.3g}]"
+                              for c in d["within_uncertainty"])
         truth = mission.extensions.in_units().get(kind) if kind else None
         if kind:
             hit = kind in causes and abs(causes[kind] - truth) <= 0.25 * abs(truth)
@@ -328,7 +330,8 @@ def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027, reference
         near_speed_floor += speed_ratio <= 1.5
         hidden = f"{kind} {truth:.3g}" if kind else "nothing"
         print(f"hidden {hidden}: named {', '.join(f'{n} {v:.3g}' for n, v in causes.items()) or 'nothing'} "
-              f"({'right' if hit else 'wrong'}){f'; not told apart from the structure: {confounded}' if confounded else ''}; verdict {d['adequacy']['verdict']}; held-out RMSE "
+              f"({'right' if hit else 'wrong'}){f'; not told apart from the structure: {confounded}' if confounded else ''}"
+              f"{f'; within the uncertainty: {uncertain}' if uncertain else ''}; verdict {d['adequacy']['verdict']}; held-out RMSE "
               f"{d['heldout'].get('pitch_rmse_deg_after', math.nan):.3f} deg, {ratio:.1f}x the pitch noise, "
               f"{speed_ratio:.2f}x the floor with the speed's noise", flush=True)
     keep.cleanup()

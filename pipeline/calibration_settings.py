@@ -85,6 +85,7 @@ class SelectionSettings:
     refit_top_pairs: int
     max_causes: int
     timing_resolution_s: float
+    pitch_sensor_sd_deg: float
     model_form_fraction: float
     equivalence_correlation: float
     equivalence_gain_fraction: float

@@ -73,6 +73,7 @@ class Diagnosis:
     adequacy: Adequacy
     base_vehicle: VehicleConfig
     at_bound: tuple[Cause, ...] = ()
+    within_uncertainty: tuple[Cause, ...] = ()
     structure: StructureIdentification | None = None
     correlations: Mapping[str, float] = field(default_factory=dict)
     confounded: tuple[tuple[Cause, tuple[str, ...]], ...] = ()
@@ -116,6 +117,7 @@ class Diagnosis:
                                           if structure else None),
             "causes": [c.as_json() for c in self.causes],
             "at_bound": [c.as_json() for c in self.at_bound],
+            "within_uncertainty": [c.as_json() for c in self.within_uncertainty],
             "confounded_with_structure": [{**c.as_json(), "class": list(members)} for c, members in self.confounded],
             "equivalence_classes": [list(members) for members in self.equivalence_classes],
             "parameters": self.extensions.in_units(),
@@ -336,7 +338,7 @@ def _diagnosis(base: VehicleConfig, data: MissionData, windows: WindowSelection,
         causes=causes, confounded=confounded, steps=selection.steps, equivalence_classes=selection.equivalence_classes,
         separating_advice=selection.separating_advice, extensions=selection.final.fit.extensions(),
         heldout_before=before, heldout_after=final.heldout, adequacy=adequacy, base_vehicle=base,
-        at_bound=selection.at_bound, structure=structure, correlations=selection.correlations,
+        at_bound=selection.at_bound, within_uncertainty=selection.within_uncertainty, structure=structure, correlations=selection.correlations,
     )
 
 

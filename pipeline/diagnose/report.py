@@ -127,6 +127,10 @@ def markdown(diagnosis: "Diagnosis", figures: dict[str, str]) -> str:
     for c in d["at_bound"]:
         lines.append(f"- `{c['name']}` was selected but sits at its bound ({c['estimate']:.4g} {c['unit']}): "
                      "evidence that the catalogue cannot explain the data, not a cause.")
+    for c in d["within_uncertainty"]:
+        lines.append(f"- `{c['name']}` was selected ({c['estimate']:.4g} {c['unit']}), but its 95 % interval "
+                     f"[{c['ci95'][0]:.4g}, {c['ci95'][1]:.4g}] holds no effect once the pitch sensor's bias and the "
+                     "log's timing are allowed for: not a cause.")
     lines += ["", "Selection rounds (leave-one-window-out, blocked by window):", ""]
     lines += [f"- {s.candidate}: CV pitch RMSE {s.cv_pitch_rmse_deg:.3f} deg, t = {s.t_statistic:.1f}, "
               f"relative gain {s.relative_gain:.1%} — {('removed' if s.candidate.startswith('-') else 'kept') if s.accepted else 'stopped'}" for s in diagnosis.steps]

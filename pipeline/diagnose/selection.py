@@ -6,7 +6,11 @@ one-step look-ahead. Residuals of open-loop windows are strongly autocorrelated,
 *window*, not the sample: the score is the leave-one-window-out (LOWO) prediction error, a cause is kept only if the
 per-window error reductions are consistently positive (an across-window t statistic) and large enough,
 and the 95 % interval comes from the window jackknife, widened by the systematic errors that no window
-shows: how the log represents the elevator between samples, and a stated model-form allowance. Refitting without each window is approximated by
+shows: how the log represents the elevator between samples, the attitude sensor's pitch bias, how well a
+vehicle file identified from other logs knows its coefficients, and a stated model-form allowance. A selected
+cause whose interval then holds its neutral value is reported as within that uncertainty, not named: a
+trim-like departure that a pitch bias within the sensor's tolerance, or the file's own uncertainty, explains as
+well is not evidence of a fault. Refitting without each window is approximated by
 one Gauss–Newton step from the full fit, using the per-window Jacobians that the fit already has, *inside
 the bounds* (the fit's feasible region):
 
@@ -28,7 +32,7 @@ from typing import Sequence
 import numpy as np
 from scipy import optimize, stats
 
-from pipeline.calibrate import FitResult, WindowProblem, fit
+from pipeline.calibrate import FitResult, FreeCoefficient, WindowProblem, fit
 from pipeline.calibration_settings import CalibrationSettings
 from pipeline.mission_data import MissionData
 from pipeline.jit import on_one_blas_thread
@@ -185,6 +189,7 @@ class Selection:
     separating_advice: dict[str, str] = field(default_factory=dict)
     correlations: dict[str, float] = field(default_factory=dict)
     at_bound: tuple[Cause, ...] = ()  # selected, but fitted at a bound: evidence, never a cause
+    within_uncertainty: tuple[Cause, ...] = ()  # selected, but their 95 % interval holds the neutral value
 
 
 def _improvement(before: CrossValidation, after: CrossValidation) -> tuple[float, float]:
@@ -284,22 +289,26 @@ def forward_selection(vehicle: VehicleConfig, data: MissionData, starts: np.ndar
             break
         visited.add(frozenset(current.fit.names))
 
-    causes, bounded = [], []
-    representation = input_representation_sd(vehicle, data, starts, length, settings, current.fit)
+    causes, bounded, uncertain = [], [], []
+    representation = systematic_sd(vehicle, data, starts, length, settings, current.fit)
     final_problem = _problem(vehicle, data, starts, length, current.fit.names, settings)
     at_bound = estimates_at_bound(final_problem, current.fit.values)
     for i, name in enumerate(current.fit.names):
-        estimate = float(current.fit.values[i])
-        model_form = sel.model_form_fraction * abs(estimate - getattr(NEUTRAL, name))
+        estimate, neutral = float(current.fit.values[i]), getattr(NEUTRAL, name)
+        model_form = sel.model_form_fraction * abs(estimate - neutral)
         interval = jackknife_interval(current.cv.replicates[:, i], estimate,
                                       systematic_sd=math.hypot(float(representation[i]), model_form))
         low, high = float(final_problem.lower[i]), float(final_problem.upper[i])
         cause = Cause(name, estimate, (max(interval[0], low), min(interval[1], high)), gains[name][0],
                       gains[name][1], bool(interval[0] < low or interval[1] > high))
         # At its bound an estimate says the catalogue cannot explain the data, not what the cause is.
-        (bounded if at_bound[i] else causes).append(cause)
+        if at_bound[i]:
+            bounded.append(cause)
+        else:
+            (uncertain if interval[0] <= neutral <= interval[1] else causes).append(cause)
     classes, advice, correlations = _equivalences(vehicle, data, starts, length, settings, current, baseline)
-    return Selection(tuple(causes), current, baseline, tuple(steps), classes, advice, correlations, tuple(bounded))
+    return Selection(tuple(causes), current, baseline, tuple(steps), classes, advice, correlations, tuple(bounded),
+                     tuple(uncertain))
 
 
 def estimates_at_bound(problem: WindowProblem, values: np.ndarray) -> np.ndarray:
@@ -327,14 +336,21 @@ def _drop_redundant(vehicle, data, starts, length, settings, current: ModelScore
     return current
 
 
-def input_representation_sd(vehicle, data: MissionData, starts, length, settings, final: FitResult) -> np.ndarray:
-    """Systematic s.d. of each fitted cause from how the log represents the elevator between samples.
+def systematic_sd(vehicle, data: MissionData, starts, length, settings, final: FitResult) -> np.ndarray:
+    """Systematic s.d. of each fitted cause from what the log cannot show: how it represents the elevator
+    between samples, the bias of its pitch sensor, and how well the vehicle file's identified coefficients
+    are known.
 
     The window jackknife sees only what varies between windows; what the log cannot show is common to
-    all of them. Two departures, each taken as one standard deviation, are propagated to the estimates
+    all of them. Three departures, each taken as one standard deviation, are propagated to the estimates
     by one Gauss–Newton step from the fit: the elevator delayed by the s.d. of a uniform timing error of
-    ``timing_resolution_s`` (when in the log cycle the angle was read), and the elevator smoothed by one
-    sample ([¼, ½, ¼]: the sub-sample motion a 2.5 Hz log misses).
+    ``timing_resolution_s`` (when in the log cycle the angle was read), the elevator smoothed by one
+    sample ([¼, ½, ¼]: the sub-sample motion a 2.5 Hz log misses), and the logged pitch offset by
+    ``pitch_sensor_sd_deg`` (a sensor bias the vehicle file does not state: the trim-like causes move with
+    it, those the depth rate or the elevator's motion pin down barely do). Where the vehicle file states the
+    covariance Σ of coefficients it identified from other logs (`VehicleConfig.uncertainty`), it is propagated
+    the same way, A Σ Aᵀ with A = −(JᵀJ)⁻¹JᵀJₛ and Jₛ this log's Jacobian in those coefficients: a departure
+    from the file that its own uncertainty explains, in the combination these windows see, is not evidence.
     """
     if not final.names:
         return np.zeros(0)
@@ -345,11 +361,23 @@ def input_representation_sd(vehicle, data: MissionData, starts, length, settings
     base = _problem(vehicle, data, starts, length, final.names, settings)
     residual, jacobian = base.residual_and_jacobian(final.values)
     variance = np.zeros(len(final.names))
-    for perturbed in (actual_elevator(elevator, dt, 0.0, 0.0, delay_s), smoothed):
-        other = replace(data, controls=replace(data.controls, elevator=perturbed))
+    biased = replace(data, pitch_sensor_bias=data.pitch_sensor_bias + math.radians(settings.selection.pitch_sensor_sd_deg))
+    for other in (*(replace(data, controls=replace(data.controls, elevator=perturbed))
+                    for perturbed in (actual_elevator(elevator, dt, 0.0, 0.0, delay_s), smoothed)), biased):
         moved = _problem(vehicle, other, starts, length, final.names, settings).residual(final.values)
         step = -_ridge_solve(jacobian.T @ jacobian, jacobian.T @ (moved - residual))
         variance += step ** 2
+    known = vehicle.uncertainty
+    if known is not None:
+        sd = np.sqrt(np.diag(known.covariance))
+        free = [FreeCoefficient(n, 0.1 * float(s), -math.inf, math.inf) for n, s in zip(known.names, sd) if s > 0]
+        kept = np.flatnonzero(sd > 0)
+        point = np.concatenate([final.values, [getattr(vehicle.coefficients, c.name) for c in free]])
+        coefficients = WindowProblem(vehicle, data, starts, length, final.names, settings, coefficients=free)
+        k = len(final.names)
+        sensitivity = -_ridge_solve(jacobian.T @ jacobian,
+                                    jacobian.T @ coefficients.residual_and_jacobian(point)[1][:, k:])
+        variance += np.einsum("ij,jk,ik->i", sensitivity, known.covariance[np.ix_(kept, kept)], sensitivity)
     return np.sqrt(variance)
 
 

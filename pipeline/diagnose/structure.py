@@ -52,7 +52,7 @@ from pipeline.diagnose.selection import estimates_at_bound, jackknife_interval, 
 from pipeline.mission_data import MissionData
 from pipeline.jit import on_one_blas_thread
 from pipeline.structure_settings import StructureFitSettings, StructureSettings
-from pipeline.vehicle.config import VehicleConfig
+from pipeline.vehicle.config import CoefficientUncertainty, VehicleConfig
 from pipeline.vehicle.extensions import CARRIED_BY, EXTENSION_NAMES, coefficients_absorbing
 
 
@@ -161,6 +161,7 @@ class StructureIdentification:
     fit: FitResult
     # per-log effects the structure explains jointly (`explained_by_structure`): name → (R, coefficients)
     explained_effects: Mapping[str, tuple[float, tuple[str, ...]]] = field(default_factory=dict)
+    uncertainty: CoefficientUncertainty | None = None  # of ``estimates``, for the identified vehicle file
 
 
 @dataclass(frozen=True)
@@ -368,9 +369,41 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     advice = {" ~ ".join(c): "; ".join(dict.fromkeys(structure.separating_data.get(_short(n), "more varied manoeuvres")
                                                      for n in c)) for c in classes}
     identified = vehicle.replace(**{e.name: e.estimate for e in estimates})
+    uncertainty = _estimates_uncertainty(vehicle, problem, result.values, result.values + steps, posterior, estimates,
+                                         only is not None)
     return StructureIdentification(tuple(log.data.mission for log in logs), tuple(estimates), effects,
                                    tuple(map(float, posterior.singular)), determined, tuple(classes), advice, identified, result,
-                                   explained)
+                                   explained, uncertainty)
+
+
+def _estimates_uncertainty(vehicle: VehicleConfig, problem: JointProblem, values: np.ndarray, replicates: np.ndarray,
+                           posterior: Posterior, estimates: Sequence[StructureEstimate],
+                           carried: bool) -> CoefficientUncertainty:
+    """The joint covariance [SI] of ``estimates``: that of the window jackknife (``replicates``, the fit without
+    each window) plus the Laplace posterior's, each mapped through how the estimates follow from the fitted
+    values. From one log (``carried``) a coefficient carries its effect (`coefficients_absorbing`), so a sum or
+    product the log determines keeps its small variance even where each term alone is known only to its prior.
+    As the intervals take the larger of the two half-widths per coefficient, the sum errs wide, by at most √2."""
+    s = len(problem.structure_names)
+    names = tuple(e.name for e in estimates)
+
+    def identified(x: np.ndarray) -> np.ndarray:
+        out = dict(zip(problem.structure_names, map(float, x[:s])))
+        if carried:
+            fitted = vehicle.replace(**out)
+            out.update(coefficients_absorbing(fitted.coefficients,
+                                              dict(zip(EXTENSION_NAMES, map(float, x[s:s + len(EXTENSION_NAMES)])))))
+        return np.array([out[n] for n in names])
+
+    at = identified(values)
+    mapping = np.column_stack([(identified(values + np.eye(values.size)[j] * problem.steps[j]) - at) / problem.steps[j]
+                               for j in range(values.size)])
+    laplace = mapping @ (posterior.covariance * np.outer(problem.prior_sd, problem.prior_sd)) @ mapping.T
+    mapped = np.array([identified(r) for r in replicates])
+    w = mapped.shape[0]
+    centred = mapped - mapped.mean(axis=0)
+    covariance = laplace + (w - 1) / w * centred.T @ centred
+    return CoefficientUncertainty(names, 0.5 * (covariance + covariance.T))
 
 
 def write_identified_vehicle(identification: StructureIdentification, base: VehicleConfig, path: Path) -> Path:
@@ -387,6 +420,8 @@ def write_identified_vehicle(identification: StructureIdentification, base: Vehi
     base_file = base.files[-1]
     document = {"name": base.name, "description": f"{base.name} with its structure identified from {logs}",
                 "base": os.path.relpath(base_file.resolve(), path.parent.resolve()), "coefficients": coefficients}
+    if identification.uncertainty is not None:
+        document["covariance"] = identification.uncertainty.as_yaml()
     with atomic_path(path) as tmp:
         tmp.write_text(yaml.safe_dump(document, sort_keys=False))
     return path

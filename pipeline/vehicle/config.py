@@ -3,6 +3,9 @@
 A file lists every coefficient as ``name: {value: ..., unit: ..., source: ...}``. A second vehicle or
 configuration is a file with ``base: <other file>`` that overrides only some coefficients, either with the
 same mapping or a bare number (the unit and source of the base are kept, the source notes the override).
+A file whose coefficients were identified from logs may state their joint uncertainty,
+``covariance: {names: [...], matrix: [[...]]}`` (SI units, the order of ``names``); only the file that states
+it carries it, and a changed model (`VehicleConfig.replace`) no longer does.
 """
 from __future__ import annotations
 
@@ -12,13 +15,15 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
 
+import numpy as np
+
 from pipeline.package import config_path
 from pipeline.errors import ConfigError
 from pipeline.yaml_file import read_yaml_mapping
 from pipeline.vehicle.coefficients import VehicleCoefficients
 
 COEFFICIENT_NAMES: tuple[str, ...] = VehicleCoefficients._fields
-_TOP_LEVEL_KEYS = {"name", "description", "base", "coefficients"}
+_TOP_LEVEL_KEYS = {"name", "description", "base", "coefficients", "covariance"}
 _ENTRY_KEYS = {"value", "unit", "source", "appendix_a"}
 
 
@@ -36,6 +41,8 @@ class VehicleConfig:
         Unit and provenance of each coefficient, as written in the YAML.
     files : tuple[Path, ...]
         The files this configuration was read from, base first.
+    uncertainty : CoefficientUncertainty or None
+        The joint uncertainty of identified coefficients that the top file states, if any.
     """
 
     name: str
@@ -44,6 +51,7 @@ class VehicleConfig:
     units: Mapping[str, str] = field(repr=False)
     sources: Mapping[str, str] = field(repr=False)
     files: tuple[Path, ...] = ()
+    uncertainty: "CoefficientUncertainty | None" = field(default=None, repr=False, compare=False)
 
     @property
     def key(self) -> tuple[str, tuple[str, ...]]:
@@ -57,7 +65,42 @@ class VehicleConfig:
         if unknown:
             raise ConfigError(self.name, f"unknown coefficient(s) {sorted(unknown)}")
         return VehicleConfig(self.name, self.description, self.coefficients._replace(**changes),
-                             self.units, self.sources, self.files)
+                             self.units, self.sources, self.files, None if changes else self.uncertainty)
+
+
+@dataclass(frozen=True, eq=False)
+class CoefficientUncertainty:
+    """Covariance [SI] of some coefficients of a vehicle file, as identified from logs: what a departure of a
+    later log from that file must exceed before it is evidence of a change."""
+
+    names: tuple[str, ...]
+    covariance: np.ndarray
+
+    def as_yaml(self) -> dict[str, Any]:
+        return {"names": list(self.names), "matrix": [[float(v) for v in row] for row in self.covariance]}
+
+
+def _uncertainty(path: Path, raw: Any) -> CoefficientUncertainty:
+    if not isinstance(raw, dict) or set(raw) != {"names", "matrix"}:
+        raise ConfigError(path, "covariance: expected a mapping with 'names' and 'matrix'")
+    names = raw["names"]
+    if not isinstance(names, list) or not names or any(n not in COEFFICIENT_NAMES for n in names) \
+            or len(set(names)) != len(names):
+        raise ConfigError(path, "covariance.names: expected distinct coefficient names")
+    try:
+        matrix = np.array(raw["matrix"], dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(path, "covariance.matrix: not a matrix of numbers") from None
+    if matrix.shape != (len(names), len(names)) or not np.all(np.isfinite(matrix)):
+        raise ConfigError(path, f"covariance.matrix: expected {len(names)}x{len(names)} finite numbers")
+    # judged on the correlations: the coefficients' scales differ by many orders of magnitude
+    sd = np.sqrt(np.clip(np.diag(matrix), 0.0, None))
+    scale = np.where(sd > 0, sd, 1.0)
+    correlation = matrix / np.outer(scale, scale)
+    if np.diag(matrix).min() < 0 or np.abs(correlation - correlation.T).max() > 1e-9 \
+            or np.linalg.eigvalsh(correlation).min() < -1e-9:
+        raise ConfigError(path, "covariance.matrix: not symmetric positive semi-definite")
+    return CoefficientUncertainty(tuple(str(n) for n in names), matrix)
 
 
 def _read_yaml(path: Path) -> dict[str, Any]:
@@ -140,6 +183,7 @@ def load_vehicle_config(path: str | Path) -> VehicleConfig:
         units=MappingProxyType(units),
         sources=MappingProxyType(sources),
         files=tuple(p for p, _ in reversed(chain)),
+        uncertainty=_uncertainty(chain[0][0], top["covariance"]) if "covariance" in top else None,
     )
 
 

@@ -96,9 +96,16 @@ def test_identified_vehicle_file_reads_back_with_its_sources(gazebo, tethys):
     results, report = gazebo
     vehicle = load_vehicle_config(report / "tethys.identified.yaml")
     assert vehicle.files[0] == tethys.files[-1]
-    for entry in results[0]["structure"]:
+    known = vehicle.uncertainty
+    assert known.names == tuple(e["name"] for e in results[0]["structure"])
+    assert np.linalg.eigvalsh(known.covariance).min() >= -1e-9 * np.abs(known.covariance).max()
+    for entry, sd in zip(results[0]["structure"], np.sqrt(np.diag(known.covariance))):
         assert getattr(vehicle.coefficients, entry["name"]) == pytest.approx(entry["estimate"], rel=1e-12)
         assert "identified from" in vehicle.sources[entry["name"]] and results[0]["mission"] in vehicle.sources[entry["name"]]
+        # the file's variance is the jackknife's plus the Laplace posterior's, its interval the larger of the two
+        # half-widths (the jackknife's with a t quantile, up to 2.2 for the windows here, against 1.96)
+        half = (entry["ci95"][1] - entry["ci95"][0]) / 2
+        assert entry["ci95_clipped"] or 0.85 * half <= 1.96 * sd <= 1.5 * half, entry
     markdown = (report / f"{results[0]['mission']}.md").read_text().splitlines()
     assert markdown[2].startswith("The model does not describe this vehicle") or markdown[2].startswith(
         "The vehicle file's model does not describe")
