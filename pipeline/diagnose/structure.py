@@ -35,6 +35,7 @@ file with ``base:`` the default and, per value, the logs and interval it came fr
 """
 from __future__ import annotations
 
+import math
 import os
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
@@ -262,11 +263,6 @@ def prior_draws(problem: JointProblem, settings: StructureFitSettings) -> list[n
     return draws
 
 
-def _absorbed_value(fitted: VehicleConfig, name: str, value: float, effects: Mapping[str, float]) -> float:
-    """``value`` of coefficient ``name`` in ``fitted`` carried through `coefficients_absorbing` with ``effects``."""
-    return coefficients_absorbing(fitted.replace(**{name: value}).coefficients, effects)[name]
-
-
 def _split(log: LogWindows, pieces: int) -> LogWindows:
     """Every window of ``log`` cut into ``pieces`` consecutive shorter ones."""
     length = log.length // pieces
@@ -314,7 +310,6 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
         result = candidate if candidate.cost < result.cost else result
     residual, jacobian = problem.residual_and_jacobian(result.values)
     posterior = _posterior(jacobian, problem.data_rows, problem.prior_sd)
-    laplace_sd = np.sqrt(np.diag(posterior.covariance)) * problem.prior_sd
     correlation = posterior.correlation
     steps = lowo_steps(jacobian, residual, problem.rows, result.values, problem.lower, problem.upper)
     at_bound = estimates_at_bound(problem, result.values)
@@ -328,35 +323,26 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     only = next(iter(effects.values())) if len(logs) == 1 else None
     absorbed = coefficients_absorbing(fitted.coefficients, only) if only is not None else {}
 
-    def interval(i: int) -> tuple[float, float]:  # the larger of the jackknife and the Laplace half-widths
-        value = float(result.values[i])
-        high = jackknife_interval(value + steps[:, i], value)[1]
-        half = max(high - value, 1.96 * float(laplace_sd[i]))
-        return value - half, value + half
-
+    # Each identified value as the fit's values give it, carried or not: its interval and the file's covariance
+    # are those of that value (a product or sum one log determines), not of the coefficient alone.
+    names = problem.structure_names + tuple(n for n in absorbed if n not in problem.structure_names)
+    values, replicates, laplace, covariance = _identified_values(vehicle, problem, names, only is not None,
+                                                                 result.values, result.values + steps, posterior)
     estimates = []
-    for i, prior in enumerate(structure.coefficients):
-        value = float(result.values[i])
-        low, high = interval(i)
-        if prior.name in absorbed:  # the interval moved with it: the coefficient's own, scaled or shifted
-            low, high = sorted(_absorbed_value(fitted, prior.name, end, only) for end in (low, high))
-            value = absorbed[prior.name]
-        lower, upper = float(problem.lower[i]), float(problem.upper[i])
-        estimates.append(StructureEstimate(prior.name, value, vehicle.units.get(prior.name, ""),
-                                           (max(low, lower), min(high, upper)), (float(problem.neutral[i]),
-                                                                                 prior.prior_sd),
-                                           bool(low < lower or high > upper), bool(at_bound[i])))
-    # A coefficient that carries a per-log effect without being fitted itself (the elevator delay) is the file's
-    # value plus the effect, with the effect's interval and prior; an effect resting at its neutral bound (no
-    # lag) is not at a bound.
-    for name in [n for n in absorbed if n not in problem.structure_names]:
-        j = s + EXTENSION_NAMES.index(CARRIED_BY[name])
-        shift = absorbed[name] - float(result.values[j])
-        (low, high), lower, upper = interval(j), float(problem.lower[j]), float(problem.upper[j])
-        resting = abs(float(result.values[j]) - float(problem.neutral[j])) <= float(problem.steps[j])
-        estimates.append(StructureEstimate(name, absorbed[name], vehicle.units.get(name, ""),
-                                           (max(low, lower) + shift, min(high, upper) + shift),
-                                           (shift + float(problem.neutral[j]), float(problem.prior_sd[j])),
+    for i, name in enumerate(names):
+        j = i if i < s else s + EXTENSION_NAMES.index(CARRIED_BY[name])
+        # a carried coefficient that is not fitted itself (the elevator delay) is the file's value plus the
+        # effect, with the effect's bounds and prior moved by the file's value
+        shift = 0.0 if i < s else float(values[i] - result.values[j])
+        high = jackknife_interval(replicates[:, i], float(values[i]))[1]
+        half = max(high - float(values[i]), 1.96 * math.sqrt(max(float(laplace[i, i]), 0.0)))
+        low, high = float(values[i]) - half, float(values[i]) + half
+        lower, upper = float(problem.lower[j]) + shift, float(problem.upper[j]) + shift
+        # an effect resting at its neutral bound (no lag) is not at a bound
+        resting = i >= s and abs(float(result.values[j]) - float(problem.neutral[j])) <= float(problem.steps[j])
+        estimates.append(StructureEstimate(name, float(values[i]), vehicle.units.get(name, ""),
+                                           (max(low, lower), min(high, upper)),
+                                           (float(problem.neutral[j]) + shift, float(problem.prior_sd[j])),
                                            bool(low < lower or high > upper), bool(at_bound[j] and not resting)))
     determined = tuple({name: float(weight) for name, weight in zip(problem.names, row) if abs(weight) >= 0.2}
                        for value, row in zip(posterior.singular, posterior.vt)
@@ -369,23 +355,22 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     advice = {" ~ ".join(c): "; ".join(dict.fromkeys(structure.separating_data.get(_short(n), "more varied manoeuvres")
                                                      for n in c)) for c in classes}
     identified = vehicle.replace(**{e.name: e.estimate for e in estimates})
-    uncertainty = _estimates_uncertainty(vehicle, problem, result.values, result.values + steps, posterior, estimates,
-                                         only is not None)
+    uncertainty = CoefficientUncertainty(names, covariance)
     return StructureIdentification(tuple(log.data.mission for log in logs), tuple(estimates), effects,
                                    tuple(map(float, posterior.singular)), determined, tuple(classes), advice, identified, result,
                                    explained, uncertainty)
 
 
-def _estimates_uncertainty(vehicle: VehicleConfig, problem: JointProblem, values: np.ndarray, replicates: np.ndarray,
-                           posterior: Posterior, estimates: Sequence[StructureEstimate],
-                           carried: bool) -> CoefficientUncertainty:
-    """The joint covariance [SI] of ``estimates``: that of the window jackknife (``replicates``, the fit without
-    each window) plus the Laplace posterior's, each mapped through how the estimates follow from the fitted
-    values. From one log (``carried``) a coefficient carries its effect (`coefficients_absorbing`), so a sum or
-    product the log determines keeps its small variance even where each term alone is known only to its prior.
-    As the intervals take the larger of the two half-widths per coefficient, the sum errs wide, by at most √2."""
+def _identified_values(vehicle: VehicleConfig, problem: JointProblem, names: Sequence[str], carried: bool,
+                       values: np.ndarray, replicates: np.ndarray,
+                       posterior: Posterior) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The identified values of ``names`` at the fit's ``values``, at each of its jackknife ``replicates`` (the fit
+    without each window), the Laplace posterior's covariance mapped to them, and their covariance [SI]: the
+    jackknife's plus the Laplace posterior's.
+    From one log (``carried``) a coefficient carries its effect (`coefficients_absorbing`), so a product or sum the
+    log determines keeps its small variance even where each term alone is known only to its prior. As each
+    interval takes the larger of the two half-widths, the covariance errs wide, by at most √2 in s.d."""
     s = len(problem.structure_names)
-    names = tuple(e.name for e in estimates)
 
     def identified(x: np.ndarray) -> np.ndarray:
         out = dict(zip(problem.structure_names, map(float, x[:s])))
@@ -403,7 +388,7 @@ def _estimates_uncertainty(vehicle: VehicleConfig, problem: JointProblem, values
     w = mapped.shape[0]
     centred = mapped - mapped.mean(axis=0)
     covariance = laplace + (w - 1) / w * centred.T @ centred
-    return CoefficientUncertainty(names, 0.5 * (covariance + covariance.T))
+    return at, mapped, laplace, 0.5 * (covariance + covariance.T)
 
 
 def write_identified_vehicle(identification: StructureIdentification, base: VehicleConfig, path: Path) -> Path:

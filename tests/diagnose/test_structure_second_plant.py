@@ -6,6 +6,7 @@ tethys.yaml says 26 kg, has no added-mass Coriolis terms and a rigid hull. The t
 plant file; the diagnosis sees only the log. (The pycnocline with the log's CTD: `test_ctd_second_plant.py`.)
 """
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -15,6 +16,7 @@ from pipeline.cli import main
 from pipeline.synth import load_synth_settings
 from pipeline.synth.second_plant import load_plant_config, write_plant_with
 from pipeline.synth.second_plant_mission import synthesise_second_plant_mission
+from pipeline.vehicle.config import load_vehicle_config
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from hidden import BASE_SEED  # noqa: E402
@@ -32,20 +34,22 @@ def identified(tmp_path_factory):
     seed = BASE_SEED + 500
     mission = synthesise_second_plant_mission(folder / "archive", duration_s=7200.0, seed=seed, plant_file=plant)
     out = folder / "diagnosis.json"
-    assert main(["diagnose", str(mission.log_path), "--json", str(out)]) == 0
+    assert main(["diagnose", str(mission.log_path), "--json", str(out), "--report", str(folder / "report")]) == 0
     (result,) = json.loads(out.read_text())
-    return load_plant_config(plant), result, {entry["name"]: entry for entry in result["structure"]}, f"seed {seed}"
+    identified_file = load_vehicle_config(folder / "report" / "tethys.identified.yaml")
+    return (load_plant_config(plant), result, {entry["name"]: entry for entry in result["structure"]}, f"seed {seed}",
+            identified_file)
 
 
 def test_the_battery_mass_on_the_tray_is_identified(identified):
-    plant, result, structure, context = identified
+    plant, result, structure, context, _ = identified
     movable = structure["movable_mass"]
     assert result["adequacy"]["failed_before_structure"] and movable["prior"]["centre"] == 26.0, context
     assert movable["estimate"] == pytest.approx(plant.coefficients.battery_mass, rel=0.04), context
 
 
 def test_a_rigid_hull_in_water_of_one_density_gets_no_depth_term(identified):
-    _, result, structure, context = identified
+    _, result, structure, context, _ = identified
     volume_per_depth = structure["volume_per_depth"]
     prior_sd = volume_per_depth["prior"]["sd"]
     assert abs(volume_per_depth["estimate"]) < 0.2 * prior_sd and volume_per_depth["unit"] == "m3/m", context
@@ -55,7 +59,7 @@ def test_a_rigid_hull_in_water_of_one_density_gets_no_depth_term(identified):
 def test_the_floor_counts_the_speed_sensors_noise_of_a_plant_it_did_not_model(identified):
     """The logged speed's noise is estimated from the log as the synthesiser's sensor has it (the truth, read
     here from configs/synth.yaml), and it raises the floor the held-out RMSE is judged against."""
-    _, result, _, context = identified
+    _, result, _, context, _ = identified
     evidence = result["adequacy"]["evidence"]
     assert evidence["speed_noise_m_s"] == pytest.approx(load_synth_settings().flight.noise.speed, rel=0.15), context
     assert evidence["noise_floor_with_speed_deg"] > 1.2 * evidence["noise_floor_deg"], f"{context}: {evidence}"
@@ -64,8 +68,21 @@ def test_the_floor_counts_the_speed_sensors_noise_of_a_plant_it_did_not_model(id
 def test_the_identified_model_carries_the_logs_elevator_lag_as_the_vehicles_delay(identified):
     """From one log a lag of the elevator is the vehicle's delay (`elevator_delay`, 0 in tethys.yaml), carried into
     the identified model with the lag's interval: the catalogue on that model names no lag beside it."""
-    _, result, structure, context = identified
+    _, result, structure, context, _ = identified
     delay = structure["elevator_delay"]
     assert delay["prior"]["centre"] == 0.0 and delay["unit"] == "s", context
     assert delay["ci95"][0] <= delay["estimate"] <= delay["ci95"][1] and not delay["at_bound"], context
     assert "elevator_lag" not in {cause["name"] for cause in result["causes"]}, context
+
+
+def test_a_carried_coefficients_interval_is_that_of_the_value_the_file_holds(identified):
+    """From one log the file holds M_q|q| times the log's damping scale, dCL times its lift-slope scale, x_G plus its
+    x_G offset, ...: the log determines those, not each factor alone. Every interval, and the file's covariance, is
+    that of the value held: the covariance's s.d. (jackknife plus Laplace) matches the interval's half-width (the
+    larger of the two, the jackknife's with a t quantile)."""
+    _, result, structure, context, identified_file = identified
+    known = identified_file.uncertainty
+    assert known.names == tuple(structure), context
+    for (name, entry), sd in zip(structure.items(), [math.sqrt(v) for v in known.covariance.diagonal()]):
+        half = (entry["ci95"][1] - entry["ci95"][0]) / 2
+        assert entry["ci95_clipped"] or 0.85 * half <= 1.96 * sd <= 1.5 * half, f"{context}: {name} {entry}, s.d. {sd:.4g}"
