@@ -119,6 +119,8 @@ def markdown(diagnosis: "Diagnosis", figures: dict[str, str]) -> str:
             flag = " (clipped at a bound)" if c["ci95_clipped"] else ""
             lines.append(f"| `{c['name']}` | {c['estimate']:.4g} {c['unit']} | [{c['ci95'][0]:.4g}, "
                          f"{c['ci95'][1]:.4g}]{flag} | {c['cv_gain_pitch_rmse_deg']:.3f} |")
+    elif d["within_uncertainty"] or d["at_bound"] or d["confounded_with_structure"]:
+        lines.append("No cause named:")
     else:
         lines.append("Nothing beyond noise: no extension reduces the cross-validated error consistently.")
     for c in d["confounded_with_structure"]:
@@ -129,8 +131,8 @@ def markdown(diagnosis: "Diagnosis", figures: dict[str, str]) -> str:
                      "evidence that the catalogue cannot explain the data, not a cause.")
     for c in d["within_uncertainty"]:
         lines.append(f"- `{c['name']}` was selected ({c['estimate']:.4g} {c['unit']}), but its 95 % interval "
-                     f"[{c['ci95'][0]:.4g}, {c['ci95'][1]:.4g}] holds no effect once the pitch sensor's bias and the "
-                     "log's timing are allowed for: not a cause.")
+                     f"[{c['ci95'][0]:.4g}, {c['ci95'][1]:.4g}] holds no effect once what no window shows is allowed "
+                     "for (the log's timing, the pitch sensor's bias, the vehicle file's own uncertainty): not a cause.")
     lines += ["", "Selection rounds (leave-one-window-out, blocked by window):", ""]
     lines += [f"- {s.candidate}: CV pitch RMSE {s.cv_pitch_rmse_deg:.3f} deg, t = {s.t_statistic:.1f}, "
               f"relative gain {s.relative_gain:.1%} — {('removed' if s.candidate.startswith('-') else 'kept') if s.accepted else 'stopped'}" for s in diagnosis.steps]
