@@ -317,16 +317,14 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     effects = {log.data.mission: dict(zip(EXTENSION_NAMES, map(float, result.values[s + k * len(EXTENSION_NAMES):
                                                                              s + (k + 1) * len(EXTENSION_NAMES)])))
                for k, log in enumerate(logs)}
-    fitted = vehicle.replace(**dict(zip(problem.structure_names, map(float, result.values[:s]))))
     # One log sees a scale and its coefficient only as their product (a lift-slope scale and dCL, ...): the
     # identified model carries the product, else the catalogue restarts from a model the fit never flew.
-    only = next(iter(effects.values())) if len(logs) == 1 else None
-    absorbed = coefficients_absorbing(fitted.coefficients, only) if only is not None else {}
-
+    carried = len(logs) == 1
     # Each identified value as the fit's values give it, carried or not: its interval and the file's covariance
     # are those of that value (a product or sum one log determines), not of the coefficient alone.
-    names = problem.structure_names + tuple(n for n in absorbed if n not in problem.structure_names)
-    values, replicates, laplace, covariance = _identified_values(vehicle, problem, names, only is not None,
+    names = problem.structure_names + (tuple(n for n in CARRIED_BY if n not in problem.structure_names)
+                                       if carried else ())
+    values, replicates, laplace, covariance = _identified_values(vehicle, problem, names, carried,
                                                                  result.values, result.values + steps, posterior)
     estimates = []
     for i, name in enumerate(names):
