@@ -3,7 +3,9 @@ import numpy as np
 import pandas as pd
 
 from pipeline.archive.grid import MissionTables
-from pipeline.mission_data import kinematic_depth_rate
+from pipeline.calibrate import select_windows
+from pipeline.diagnose.selection import Selection, forward_selection
+from pipeline.mission_data import kinematic_depth_rate, mission_data
 from pipeline.manoeuvres import yoyo_manoeuvre
 from pipeline.simulate import DEFAULT_FORCED_STATES, simulate
 from pipeline.vehicle.extensions import ModelExtensions
@@ -28,3 +30,10 @@ def open_loop_tables(vehicle, extensions: ModelExtensions, hours: float, seed: i
                             "propeller_rate": 31.4, "mass_position": m.controls.mass_position,
                             "buoyancy_volume": 5e-4, "valid": True})
     return MissionTables(state, control, {"mission_id": f"openloop_{seed}"})
+
+
+def selection_on(tables: MissionTables, vehicle, settings) -> Selection:
+    """Forward selection over the catalogue on every window of normal flight of ``tables``."""
+    data = mission_data(tables, vehicle, settings)
+    windows = select_windows(data, settings)
+    return forward_selection(vehicle, data, windows.fit_starts, windows.length, settings)

@@ -9,25 +9,20 @@ import numpy as np
 import pytest
 import yaml
 
-from pipeline.calibrate import select_windows
 from pipeline.calibration_settings import load_calibration_settings
-from pipeline.diagnose.selection import forward_selection
 from pipeline.errors import ConfigError
-from pipeline.mission_data import mission_data
 from pipeline.vehicle.config import CoefficientUncertainty, load_vehicle_config
 from pipeline.vehicle.extensions import ModelExtensions
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from hidden import BASE_SEED, draw_size  # noqa: E402
-from open_loop import open_loop_tables  # noqa: E402
+from open_loop import open_loop_tables, selection_on  # noqa: E402
 
 
 def _selected(vehicle, cg_x_offset: float, settings, seed: int) -> tuple[dict[str, float], dict[str, float]]:
-    data = mission_data(open_loop_tables(vehicle, ModelExtensions(cg_x_offset=cg_x_offset), 1.0, seed=seed),
-                        vehicle, settings)
-    windows = select_windows(data, settings)
-    selection = forward_selection(vehicle, data, windows.fit_starts, windows.length, settings)
+    selection = selection_on(open_loop_tables(vehicle, ModelExtensions(cg_x_offset=cg_x_offset), 1.0, seed=seed),
+                             vehicle, settings)
     return ({c.name: c.estimate for c in selection.causes},
             {c.name: c.estimate for c in selection.within_uncertainty})
 

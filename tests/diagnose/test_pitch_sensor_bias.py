@@ -11,14 +11,13 @@ import pytest
 from pipeline.archive.grid import MissionTables
 from pipeline.calibrate import FreeCoefficient, WindowProblem, fit, select_windows
 from pipeline.calibration_settings import load_calibration_settings
-from pipeline.diagnose.selection import forward_selection
 from pipeline.mission_data import mission_data
 from pipeline.vehicle.extensions import SPECS, ModelExtensions
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from hidden import BASE_SEED, draw_size  # noqa: E402
-from open_loop import open_loop_tables  # noqa: E402
+from open_loop import open_loop_tables, selection_on  # noqa: E402
 
 BIAS = FreeCoefficient("pitch_sensor_bias", 5e-4, -0.0873, 0.0873)
 
@@ -71,12 +70,6 @@ def test_a_drawn_bias_is_told_apart_from_a_drawn_elevator_offset(tethys, setting
     assert found_offset == pytest.approx(offset, rel=0.05), context
 
 
-def _selection(tables: MissionTables, vehicle, settings):
-    data = mission_data(tables, vehicle, settings)
-    windows = select_windows(data, settings)
-    return forward_selection(vehicle, data, windows.fit_starts, windows.length, settings)
-
-
 def test_a_trim_that_a_sensor_bias_within_its_tolerance_explains_is_not_named(tethys, settings):
     """No catalogue effect, the sensor mounted off by a drawn bias within ``pitch_sensor_sd_deg``: the selection
     finds a trim departure, but its interval, widened by the sensor's tolerance, holds no effect, so it is reported
@@ -85,8 +78,8 @@ def test_a_trim_that_a_sensor_bias_within_its_tolerance_explains_is_not_named(te
     bias_deg = rng.uniform(0.4, 1.0) * settings.selection.pitch_sensor_sd_deg * rng.choice([-1.0, 1.0])
     tables = logged_with_bias(open_loop_tables(tethys, ModelExtensions(), 1.0, seed=13), math.radians(bias_deg))
     blind = replace(settings, selection=replace(settings.selection, pitch_sensor_sd_deg=0.0))
-    named = _selection(tables, tethys, blind)
-    tolerant = _selection(tables, tethys, settings)
+    named = selection_on(tables, tethys, blind)
+    tolerant = selection_on(tables, tethys, settings)
     context = (f"bias {bias_deg:.3f} deg: named without the tolerance {[(c.name, c.estimate, c.ci95) for c in named.causes]}"
                f", with it {[(c.name, c.estimate, c.ci95) for c in tolerant.causes]}, within the uncertainty "
                f"{[(c.name, c.estimate, c.ci95) for c in tolerant.within_uncertainty]}")
@@ -102,6 +95,6 @@ def test_an_effect_beyond_the_sensors_tolerance_is_still_named(tethys, settings)
     bias_deg = rng.uniform(0.0, 1.0) * settings.selection.pitch_sensor_sd_deg * rng.choice([-1.0, 1.0])
     hidden = ModelExtensions(**{name: SPECS[name].to_si(size)})
     tables = logged_with_bias(open_loop_tables(tethys, hidden, 1.0, seed=14), math.radians(bias_deg))
-    causes = {c.name: SPECS[c.name].from_si(c.estimate) for c in _selection(tables, tethys, settings).causes}
+    causes = {c.name: SPECS[c.name].from_si(c.estimate) for c in selection_on(tables, tethys, settings).causes}
     context = f"hidden {name} {size:.4g}, bias {bias_deg:.3f} deg: named {causes}"
     assert name in causes and causes[name] == pytest.approx(size, rel=0.25), context
