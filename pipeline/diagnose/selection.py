@@ -68,6 +68,12 @@ def _ridge_solve(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
     return np.linalg.solve(matrix + 1e-9 * scale * np.eye(matrix.shape[0]), vector)
 
 
+def shift_explaining(jacobian: np.ndarray, residual: np.ndarray, moved: np.ndarray) -> np.ndarray:
+    """The Gauss–Newton step from a fit (its ``residual`` and ``jacobian``) that the residual's moving to ``moved``
+    calls for: how far a departure in the data the fit does not model shifts the estimates, to first order."""
+    return -_ridge_solve(jacobian.T @ jacobian, jacobian.T @ (moved - residual))
+
+
 def bounded_newton_step(hessian: np.ndarray, gradient: np.ndarray, values: np.ndarray, lower: np.ndarray,
                         upper: np.ndarray) -> np.ndarray:
     """Δ minimising ½ΔᵀHΔ + gᵀΔ with ``lower ≤ values + Δ ≤ upper``: a bounded Gauss–Newton step.
@@ -365,8 +371,7 @@ def systematic_sd(vehicle, data: MissionData, starts, length, settings, final: F
     for other in (*(replace(data, controls=replace(data.controls, elevator=perturbed))
                     for perturbed in (actual_elevator(elevator, dt, 0.0, 0.0, delay_s), smoothed)), biased):
         moved = _problem(vehicle, other, starts, length, final.names, settings).residual(final.values)
-        step = -_ridge_solve(jacobian.T @ jacobian, jacobian.T @ (moved - residual))
-        variance += step ** 2
+        variance += shift_explaining(jacobian, residual, moved) ** 2
     known = vehicle.uncertainty
     if known is not None:
         sd = np.sqrt(np.diag(known.covariance))

@@ -38,7 +38,7 @@ from __future__ import annotations
 import math
 import os
 from contextlib import ExitStack, contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Iterator, Mapping, Sequence
 
@@ -49,7 +49,7 @@ from scipy.stats import qmc
 from pipeline.atomic import atomic_path
 from pipeline.calibrate import FitResult, FreeCoefficient, WindowProblem, fit
 from pipeline.calibration_settings import CalibrationSettings
-from pipeline.diagnose.selection import estimates_at_bound, jackknife_interval, lowo_steps
+from pipeline.diagnose.selection import estimates_at_bound, jackknife_interval, lowo_steps, shift_explaining
 from pipeline.mission_data import MissionData
 from pipeline.jit import on_one_blas_thread
 from pipeline.structure_settings import StructureFitSettings, StructureSettings
@@ -79,6 +79,7 @@ class JointProblem:
         self.settings = settings
         self.problems = [WindowProblem(vehicle, log.data, log.starts, log.length, EXTENSION_NAMES, settings,
                                        coefficients=free) for log in logs]
+        self._free = free
         s, e = len(free), len(EXTENSION_NAMES)
         self.structure_names = tuple(c.name for c in free)
         self.names = self.structure_names + tuple(f"{log.data.mission}:{n}" for log in logs for n in EXTENSION_NAMES)
@@ -106,6 +107,15 @@ class JointProblem:
         values = np.asarray(values, dtype=float)
         parts = [p.residual(values[c]) for p, c in zip(self.problems, self._columns)]
         return np.concatenate(parts + [self._prior(values)])
+
+    def recorded_as(self, values: np.ndarray, index: int, data: MissionData) -> tuple[slice, np.ndarray]:
+        """Log ``index``'s rows of the residual and their values at ``values`` had that log recorded ``data``
+        instead (same windows: a departure in what its sensors read); no other row depends on it."""
+        own = self.problems[index]
+        moved = WindowProblem(own.vehicle, data, own.starts, own.length, EXTENSION_NAMES, self.settings,
+                              coefficients=self._free)
+        rows = slice(int(self._offsets[index]), int(self._offsets[index + 1]))
+        return rows, moved.residual(np.asarray(values, dtype=float)[self._columns[index]])
 
     @contextmanager
     def projection_held_at(self, values: np.ndarray) -> Iterator[None]:
@@ -324,8 +334,18 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     # are those of that value (a product or sum one log determines), not of the coefficient alone.
     names = problem.structure_names + (tuple(n for n in CARRIED_BY if n not in problem.structure_names)
                                        if carried else ())
-    values, replicates, laplace, covariance = _identified_values(vehicle, problem, names, carried,
-                                                                 result.values, result.values + steps, posterior)
+    # A pitch-sensor bias is common to all of a log's windows, so no jackknife sees it: each log's, one s.d.
+    # (the sensor tolerance the selection takes too), moves the identified trim by one Gauss–Newton step.
+    bias = math.radians(settings.selection.pitch_sensor_sd_deg)
+    sensor_steps = []
+    for k, log in enumerate(logs):
+        rows, moved = problem.recorded_as(result.values, k, replace(log.data,
+                                                                    pitch_sensor_bias=log.data.pitch_sensor_bias + bias))
+        shifted = residual.copy()
+        shifted[rows] = moved
+        sensor_steps.append(shift_explaining(jacobian, residual, shifted))
+    values, replicates, laplace, sensor, covariance = _identified_values(
+        vehicle, problem, names, carried, result.values, result.values + steps, posterior, np.array(sensor_steps))
     estimates = []
     for i, name in enumerate(names):
         j = i if i < s else s + EXTENSION_NAMES.index(CARRIED_BY[name])
@@ -333,7 +353,8 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
         # effect, with the effect's bounds and prior moved by the file's value
         shift = 0.0 if i < s else float(values[i] - result.values[j])
         high = jackknife_interval(replicates[:, i], float(values[i]))[1]
-        half = max(high - float(values[i]), 1.96 * math.sqrt(max(float(laplace[i, i]), 0.0)))
+        half = math.hypot(max(high - float(values[i]), 1.96 * math.sqrt(max(float(laplace[i, i]), 0.0))),
+                          1.96 * math.sqrt(float(sensor[i, i])))
         low, high = float(values[i]) - half, float(values[i]) + half
         lower, upper = float(problem.lower[j]) + shift, float(problem.upper[j]) + shift
         # an effect resting at its neutral bound (no lag) is not at a bound
@@ -360,11 +381,12 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
 
 
 def _identified_values(vehicle: VehicleConfig, problem: JointProblem, names: Sequence[str], carried: bool,
-                       values: np.ndarray, replicates: np.ndarray,
-                       posterior: Posterior) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                       values: np.ndarray, replicates: np.ndarray, posterior: Posterior,
+                       sensor_steps: np.ndarray) -> tuple[np.ndarray, ...]:
     """The identified values of ``names`` at the fit's ``values``, at each of its jackknife ``replicates`` (the fit
-    without each window), the Laplace posterior's covariance mapped to them, and their covariance [SI]: the
-    jackknife's plus the Laplace posterior's.
+    without each window), the Laplace posterior's covariance and that of the logs' pitch-sensor biases (one
+    ``sensor_steps`` row per log: the shift of ``values`` one s.d. of its bias makes) mapped to them, and their
+    covariance [SI]: the jackknife's plus the Laplace posterior's plus the sensors'.
     From one log (``carried``) a coefficient carries its effect (`coefficients_absorbing`), so a product or sum the
     log determines keeps its small variance even where each term alone is known only to its prior. As each
     interval takes the larger of the two half-widths, the covariance errs wide, by at most √2 in s.d."""
@@ -382,11 +404,13 @@ def _identified_values(vehicle: VehicleConfig, problem: JointProblem, names: Seq
     mapping = np.column_stack([(identified(values + np.eye(values.size)[j] * problem.steps[j]) - at) / problem.steps[j]
                                for j in range(values.size)])
     laplace = mapping @ (posterior.covariance * np.outer(problem.prior_sd, problem.prior_sd)) @ mapping.T
+    shifts = sensor_steps @ mapping.T
+    sensor = shifts.T @ shifts
     mapped = np.array([identified(r) for r in replicates])
     w = mapped.shape[0]
     centred = mapped - mapped.mean(axis=0)
-    covariance = laplace + (w - 1) / w * centred.T @ centred
-    return at, mapped, laplace, 0.5 * (covariance + covariance.T)
+    covariance = laplace + sensor + (w - 1) / w * centred.T @ centred
+    return at, mapped, laplace, sensor, 0.5 * (covariance + covariance.T)
 
 
 def write_identified_vehicle(identification: StructureIdentification, base: VehicleConfig, path: Path) -> Path:

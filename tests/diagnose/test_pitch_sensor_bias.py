@@ -11,7 +11,11 @@ import pytest
 from pipeline.archive.grid import MissionTables
 from pipeline.calibrate import FreeCoefficient, WindowProblem, fit, select_windows
 from pipeline.calibration_settings import load_calibration_settings
+from pipeline.diagnose import prepare_log, structure_windows
+from pipeline.diagnose.structure import identify_structure, write_identified_vehicle
 from pipeline.mission_data import mission_data
+from pipeline.structure_settings import load_structure_settings
+from pipeline.vehicle.config import load_vehicle_config
 from pipeline.vehicle.extensions import SPECS, ModelExtensions
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -98,3 +102,29 @@ def test_an_effect_beyond_the_sensors_tolerance_is_still_named(tethys, settings)
     causes = {c.name: SPECS[c.name].from_si(c.estimate) for c in selection_on(tables, tethys, settings).causes}
     context = f"hidden {name} {size:.4g}, bias {bias_deg:.3f} deg: named {causes}"
     assert name in causes and causes[name] == pytest.approx(size, rel=0.25), context
+
+
+def test_a_reference_logs_sensor_bias_is_carried_by_the_file_it_identifies(tethys, settings, tmp_path):
+    """A vehicle file identified from a reference log whose sensor was mounted off by a drawn bias within its
+    tolerance holds that bias in its trim. A later log, logged by an aligned sensor (the selection told so:
+    tolerance 0), departs from the file by that trim: the file's covariance carries the reference sensor's
+    tolerance, so the departure is within the uncertainty; identified without the tolerance, it is named."""
+    rng = np.random.default_rng(BASE_SEED + 814)
+    bias_deg = rng.uniform(0.4, 1.0) * settings.selection.pitch_sensor_sd_deg * rng.choice([-1.0, 1.0])
+    structure = load_structure_settings()
+    # one start from the file's values, on 20 windows: the mechanism, not the fit's search, is under test
+    quick = replace(structure, fit=replace(structure.fit, prior_draws=0, split_windows=(), max_windows_per_log=20))
+    reference = logged_with_bias(open_loop_tables(tethys, ModelExtensions(), 1.0, seed=21), math.radians(bias_deg))
+    later = open_loop_tables(tethys, ModelExtensions(), 1.0, seed=22)
+    aligned = replace(settings, selection=replace(settings.selection, pitch_sensor_sd_deg=0.0))
+    found = {}
+    for label, identifying in (("tolerant", settings), ("blind", aligned)):
+        identification = identify_structure(tethys, [structure_windows(prepare_log(reference, tethys, identifying),
+                                                                       quick)], identifying, quick)
+        identified = load_vehicle_config(write_identified_vehicle(identification, tethys, tmp_path / f"{label}.yaml"))
+        found[label] = selection_on(later, identified, aligned)
+    context = f"reference bias {bias_deg:.3f} deg: " + "; ".join(
+        f"{label}: named {[(c.name, c.estimate, c.ci95) for c in s.causes]}, within the uncertainty "
+        f"{[(c.name, c.estimate, c.ci95) for c in s.within_uncertainty]}" for label, s in found.items())
+    assert found["blind"].causes, context
+    assert not found["tolerant"].causes and found["tolerant"].within_uncertainty, context
