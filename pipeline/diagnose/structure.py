@@ -21,7 +21,9 @@ direction is determined by the data where s exceeds ``identifiability.determined
 singular value is 1). Parameters whose posterior correlation, from (JₛᵀJₛ + I)⁻¹, exceeds
 ``equivalence_correlation`` form one equivalence class: this data set determines only their combination,
 and the prior shares it among them (Raue et al. 2009 on why the Fisher matrix alone can mislead: the
-interval here is the larger of the Laplace and the window-jackknife ones). A per-log effect can also be a
+interval here is the larger of the Laplace and the window-jackknife ones, widened in quadrature by each log's
+pitch-sensor bias of ``selection.pitch_sensor_sd_deg``, which is common to a log's windows and so in no
+jackknife: a file identified from a reference carries that reference's bias in its trim). A per-log effect can also be a
 combination of several structural coefficients, none of them correlated with it beyond the threshold: where
 its multiple correlation R with the structure, R² = 1 − Var(e | structure held) / Var(e) in the same
 posterior, exceeds the threshold, the effect is recorded as explained by the structure (with the structural
