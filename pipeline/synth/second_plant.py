@@ -20,8 +20,13 @@ Tethys (osrf/lrauv, Apache-2.0; the files are named in ``configs/plants/gazebo_t
 * thrust of the gz-sim Thruster law, T = C_t ρ D⁴ ω|ω|, with the propeller turning at its command;
 * disturbances the fitted model has no term for: internal-wave vertical water velocity and a horizontal
   current (the hydrodynamic forces act on the velocity relative to the water), a pitch-sensor bias, and
-  the density step; the water's own acceleration (Froude–Krylov and added-mass forces on ν̇_c, below
-  10⁻³ m/s² for these waves) is neglected;
+  the density step; the water's own acceleration (Froude–Krylov forces, below 10⁻³ m/s² for these waves) is
+  neglected. The added mass acts on the acceleration over ground ν̇, not on the one through the water: a current
+  fixed in the Earth turns in body axes as the hull rotates (ν̇_c = −ω × ν_c), so here it pitches the hull, which
+  no uniform current does (0.16–0.21° in two minutes open loop; on five effect-free missions it moved the pitch
+  damping a fitted model sees to 0.68–1.26 against 1.03–1.11 without it). Known and kept for now: with
+  M_A ν̇_c among the forces the second-plant classifier archive detects no loss of elevator lift in fold on its
+  default seed;
 * its own actuators: a rate-limited first-order elevator (and rudder) servo, and a battery drive whose
   velocity is proportional to its position error, limited to the joint's speed, at rest within a dead band.
 
