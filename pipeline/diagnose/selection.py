@@ -63,15 +63,14 @@ class CrossValidation:
         return math.degrees(math.sqrt(self.window_pitch_fit_error.sum() / self.pitch_rows))
 
 
-def _ridge_solve(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
-    scale = max(float(np.trace(matrix)) / max(matrix.shape[0], 1), 1e-300)
-    return np.linalg.solve(matrix + 1e-9 * scale * np.eye(matrix.shape[0]), vector)
-
-
-def shift_explaining(jacobian: np.ndarray, residual: np.ndarray, moved: np.ndarray) -> np.ndarray:
-    """The Gauss–Newton step from a fit (its ``residual`` and ``jacobian``) that the residual's moving to ``moved``
-    calls for: how far a departure in the data the fit does not model shifts the estimates, to first order."""
-    return -_ridge_solve(jacobian.T @ jacobian, jacobian.T @ (moved - residual))
+def gauss_newton_shift(jacobian: np.ndarray, change: np.ndarray) -> np.ndarray:
+    """−(JᵀJ)⁻¹Jᵀ·``change`` (a ridge of 1e-9 of JᵀJ's mean diagonal keeps it solvable): the first-order shift of
+    least-squares estimates whose residual moves by ``change``, a vector or columns of them. With ``change`` the
+    residual itself it is the Gauss–Newton step; with a departure of the data the fit does not model, how far
+    that departure moves the estimates."""
+    normal = jacobian.T @ jacobian
+    scale = max(float(np.trace(normal)) / max(normal.shape[0], 1), 1e-300)
+    return -np.linalg.solve(normal + 1e-9 * scale * np.eye(normal.shape[0]), jacobian.T @ change)
 
 
 def bounded_newton_step(hessian: np.ndarray, gradient: np.ndarray, values: np.ndarray, lower: np.ndarray,
@@ -219,7 +218,7 @@ def _linearised_rank(problem_all: WindowProblem, current: FitResult,
         j = jacobian[:, idx]
         # A ranking only: unbounded, since a cause whose neutral value is its bound (backlash, lag) is
         # non-smooth there and its linearised step may point out of the box; the ranked ones are refitted.
-        step = -_ridge_solve(j.T @ j, j.T @ residual)
+        step = gauss_newton_shift(j, residual)
         moved = residual + j @ step
         free = np.full(len(idx), np.inf)
         scores[added] = cross_validate(problem_all, point[idx] + step, moved, j, (-free, free)).total
@@ -371,7 +370,7 @@ def systematic_sd(vehicle, data: MissionData, starts, length, settings, final: F
     for other in (*(replace(data, controls=replace(data.controls, elevator=perturbed))
                     for perturbed in (actual_elevator(elevator, dt, 0.0, 0.0, delay_s), smoothed)), biased):
         moved = _problem(vehicle, other, starts, length, final.names, settings).residual(final.values)
-        variance += shift_explaining(jacobian, residual, moved) ** 2
+        variance += gauss_newton_shift(jacobian, moved - residual) ** 2
     known = vehicle.uncertainty
     if known is not None:
         sd = np.sqrt(np.diag(known.covariance))
@@ -380,8 +379,7 @@ def systematic_sd(vehicle, data: MissionData, starts, length, settings, final: F
         point = np.concatenate([final.values, [getattr(vehicle.coefficients, c.name) for c in free]])
         coefficients = WindowProblem(vehicle, data, starts, length, final.names, settings, coefficients=free)
         k = len(final.names)
-        sensitivity = -_ridge_solve(jacobian.T @ jacobian,
-                                    jacobian.T @ coefficients.residual_and_jacobian(point)[1][:, k:])
+        sensitivity = gauss_newton_shift(jacobian, coefficients.residual_and_jacobian(point)[1][:, k:])
         variance += np.einsum("ij,jk,ik->i", sensitivity, known.covariance[np.ix_(kept, kept)], sensitivity)
     return np.sqrt(variance)
 

@@ -51,7 +51,7 @@ from scipy.stats import qmc
 from pipeline.atomic import atomic_path
 from pipeline.calibrate import FitResult, FreeCoefficient, WindowProblem, fit
 from pipeline.calibration_settings import CalibrationSettings
-from pipeline.diagnose.selection import estimates_at_bound, jackknife_interval, lowo_steps, shift_explaining
+from pipeline.diagnose.selection import estimates_at_bound, jackknife_interval, lowo_steps, gauss_newton_shift
 from pipeline.mission_data import MissionData
 from pipeline.jit import on_one_blas_thread
 from pipeline.structure_settings import StructureFitSettings, StructureSettings
@@ -78,10 +78,8 @@ class JointProblem:
     def __init__(self, vehicle: VehicleConfig, logs: Sequence[LogWindows], settings: CalibrationSettings,
                  structure: StructureSettings) -> None:
         free = [FreeCoefficient(c.name, c.step, c.lower, c.upper) for c in structure.coefficients]
-        self.settings = settings
-        self.problems = [WindowProblem(vehicle, log.data, log.starts, log.length, EXTENSION_NAMES, settings,
-                                       coefficients=free) for log in logs]
-        self._free = free
+        self.settings, self._free = settings, free
+        self.problems = [self._log_problem(vehicle, log.data, log.starts, log.length) for log in logs]
         s, e = len(free), len(EXTENSION_NAMES)
         self.structure_names = tuple(c.name for c in free)
         self.names = self.structure_names + tuple(f"{log.data.mission}:{n}" for log in logs for n in EXTENSION_NAMES)
@@ -97,6 +95,10 @@ class JointProblem:
         self.data_rows = int(offsets[-1])
         self.rows = [slice(o + r.start, o + r.stop) for p, o in zip(self.problems, offsets) for r in p.rows]
         self._offsets = offsets
+
+    def _log_problem(self, vehicle: VehicleConfig, data: MissionData, starts: np.ndarray, length: int) -> WindowProblem:
+        """One log's windows: its extensions, then the shared structure."""
+        return WindowProblem(vehicle, data, starts, length, EXTENSION_NAMES, self.settings, coefficients=self._free)
 
     @property
     def windows(self) -> int:
@@ -114,8 +116,7 @@ class JointProblem:
         """Log ``index``'s rows of the residual and their values at ``values`` had that log recorded ``data``
         instead (same windows: a departure in what its sensors read); no other row depends on it."""
         own = self.problems[index]
-        moved = WindowProblem(own.vehicle, data, own.starts, own.length, EXTENSION_NAMES, self.settings,
-                              coefficients=self._free)
+        moved = self._log_problem(own.vehicle, data, own.starts, own.length)
         rows = slice(int(self._offsets[index]), int(self._offsets[index + 1]))
         return rows, moved.residual(np.asarray(values, dtype=float)[self._columns[index]])
 
@@ -343,9 +344,9 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     for k, log in enumerate(logs):
         rows, moved = problem.recorded_as(result.values, k, replace(log.data,
                                                                     pitch_sensor_bias=log.data.pitch_sensor_bias + bias))
-        shifted = residual.copy()
-        shifted[rows] = moved
-        sensor_steps.append(shift_explaining(jacobian, residual, shifted))
+        change = np.zeros_like(residual)
+        change[rows] = moved - residual[rows]
+        sensor_steps.append(gauss_newton_shift(jacobian, change))
     values, replicates, laplace, sensor, covariance = _identified_values(
         vehicle, problem, names, carried, result.values, result.values + steps, posterior, np.array(sensor_steps))
     estimates = []
