@@ -6,8 +6,9 @@ mission has its training fold's) closer than ``merge_s`` form one alarm event (`
 (consecutive catalogued samples of one kind, `pipeline.classify.residuals.fault_episodes`) is detected when
 an alarm event *starts* from ``lead_s`` before its onset to ``grace_s`` after its end: an alarm that was
 already on before the episode began does not detect it. The delay is from the onset to that alarm's start
-[s]. Normal samples within ``grace_s`` after an episode (the vehicle recovering) are not counted as normal
-operation; the alarm events among the others are false alarms, reported per 24 h of normal operation.
+[s]. Normal samples within ``grace_s`` after an episode (the vehicle recovering, `recovering_mask`) are
+not counted as normal operation; the alarm events among the others are false alarms, reported per 24 h of
+normal operation.
 """
 from __future__ import annotations
 
@@ -71,6 +72,23 @@ def alarm_events(times: np.ndarray, merge_s: float) -> tuple[np.ndarray, np.ndar
     return times[np.r_[0, new]], times[np.r_[new - 1, times.size - 1]]
 
 
+def recovering_mask(training: pd.DataFrame, grace_s: float) -> np.ndarray:
+    """Rows of ``training`` (``mission``, ``time`` [s], ``fault``, ``episode``) outside every fault episode but
+    within ``grace_s`` [s] after one of their mission ends: the vehicle recovering from it (a jammed elevator
+    freed, a collision's pitch transient, the depth regained), neither normal flight nor the fault."""
+    recovering = np.zeros(len(training), dtype=bool)
+    for _, rows in training.groupby("mission", sort=False):
+        position = training.index.get_indexer(rows.index)
+        time = rows["time"].to_numpy(float)
+        episode = rows["episode"].to_numpy()
+        after = np.zeros(time.size, dtype=bool)
+        for number in np.unique(episode[episode >= 0]):
+            end = float(time[episode == number].max())
+            after |= (time > end) & (time <= end + grace_s)
+        recovering[position] = after & ~rows["fault"].to_numpy().astype(bool)
+    return recovering
+
+
 def event_summary(training: pd.DataFrame, scores: np.ndarray, threshold: float | np.ndarray, *, grace_s: float,
                   merge_s: float, lead_s: float) -> EventSummary:
     """Event-level figures of ``scores`` (one per row of ``training``) at ``threshold``.
@@ -92,6 +110,7 @@ def event_summary(training: pd.DataFrame, scores: np.ndarray, threshold: float |
         ``threshold`` is the one given, or the median of the per-row ones.
     """
     alarm_all = np.asarray(scores, dtype=float) >= threshold
+    recovering_all = recovering_mask(training, grace_s)
     outcomes: list[EpisodeOutcome] = []
     false_alarms, normal_s = 0, 0.0
     for mission, rows in training.groupby("mission", sort=True):
@@ -99,12 +118,12 @@ def event_summary(training: pd.DataFrame, scores: np.ndarray, threshold: float |
         time = rows["time"].to_numpy(float)
         order = np.argsort(time, kind="stable")
         index, time = index[order], time[order]
-        alarm = alarm_all[training.index.get_indexer(index)]
+        position = training.index.get_indexer(index)
+        alarm, recovering = alarm_all[position], recovering_all[position]
         fault = rows["fault"].to_numpy()[order].astype(bool)
         episode = rows["episode"].to_numpy()[order]
         kind = rows["fault_kind"].to_numpy()[order]
         dt = float(np.median(np.diff(time))) if time.size > 1 else 0.0
-        recovering = np.zeros(time.size, dtype=bool)
         starts, _ = alarm_events(time[alarm], merge_s)
         for number in np.unique(episode[episode >= 0]):
             members = episode == number
@@ -113,7 +132,6 @@ def event_summary(training: pd.DataFrame, scores: np.ndarray, threshold: float |
             detected = hits.size > 0
             outcomes.append(EpisodeOutcome(str(mission), int(number), str(kind[members][0]), onset, end, detected,
                                            float(hits.min() - onset) if detected else float("nan")))
-            recovering |= (time > end) & (time <= end + grace_s)
         normal = ~fault & ~recovering
         false_alarms += alarm_events(time[normal & alarm], merge_s)[0].size
         normal_s += float(normal.sum()) * dt

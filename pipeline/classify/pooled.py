@@ -11,7 +11,10 @@ counted as such). The pooled out-of-fold scores give the ROC (scikit-learn's ``r
 ``roc_auc_score``; TPR = TP / (TP + FN), FPR = FP / (FP + TN), the standard definitions, not §2.5's), the
 AUC, the operating points (the highest TPR at FPR ≤ ``fpr_limit``, and Youden's J = TPR − FPR at its
 maximum), the AUC of each fault kind (its fault samples against all normal samples), and event-level
-figures at the first operating point (`pipeline.classify.events`).
+figures at the first operating point (`pipeline.classify.events`). The samples within ``detection_grace_s``
+after a fault episode, the vehicle recovering from it, are scored but belong to neither class
+(`sample_labels`): they enter no fit, no ROC and no threshold, as the event figures count no false alarm
+among them.
 
 Those operating points are chosen on the very out-of-fold scores they are reported on, so "FPR ≤ 0.001"
 holds there by construction. The figures that cannot flatter themselves are ``in_fold``: every fold
@@ -36,7 +39,7 @@ import statsmodels.api as sm
 from scipy.linalg import qr
 from sklearn.metrics import roc_auc_score, roc_curve
 
-from pipeline.classify.events import EventSummary, event_summary
+from pipeline.classify.events import EventSummary, event_summary, recovering_mask
 from pipeline.classify.indicators import SIGNATURE_COLUMNS
 from pipeline.classify.isolation import detected_signatures, isolation_confusion
 from pipeline.classify.settings import ClassifierSettings, ClassifyError
@@ -50,6 +53,25 @@ def design_matrix(frame: pd.DataFrame, columns: tuple[str, ...] | list[str]) -> 
     exog = frame[list(columns)].astype(float)
     exog.insert(0, "const", 1.0)
     return exog
+
+
+def sample_labels(training: pd.DataFrame, settings: ClassifierSettings) -> np.ndarray:
+    """The class of every row in the sample-level figures: 1 fault, 0 normal flight, −1 recovering (within
+    ``detection_grace_s`` after a fault episode, `pipeline.classify.events.recovering_mask`).
+
+    Recovering rows are normal by the catalogue, but the vehicle is still regaining its depth and trim, its
+    elevator often saturated, with residuals of the fault's size. Counted as normal they would set the
+    operating point at FPR ≤ ``fpr_limit`` on recovery transients while the event figures count no false
+    alarm among them, and teach the fit that a fault-sized residual is normal.
+    """
+    labels = training["fault"].to_numpy(np.int64).copy()
+    labels[recovering_mask(training, float(settings.evaluation.detection_grace_s))] = -1
+    return labels
+
+
+def labelled_rows(training: pd.DataFrame, settings: ClassifierSettings) -> pd.DataFrame:
+    """The rows of ``training`` that are fault or normal flight (`sample_labels` not −1): those fitted."""
+    return training[sample_labels(training, settings) >= 0]
 
 
 def model_columns(results: Any) -> tuple[str, ...]:
@@ -175,8 +197,10 @@ class ClassifierFit:
 
 
 def fit_classifier(training: pd.DataFrame, indicator_set: str, settings: ClassifierSettings) -> ClassifierFit:
-    """Fit logit(y) ~ β0 + β·x on every row of ``training`` (`training_set`), cluster-robust errors."""
+    """Fit logit(y) ~ β0 + β·x on the fault and normal rows of ``training`` (`training_set`, `labelled_rows`),
+    cluster-robust errors."""
     columns = settings.indicator_columns(indicator_set)
+    training = labelled_rows(training, settings)
     groups, cluster = cluster_groups(training, float(settings.fit.cluster_block_s))
     results, caught = _logit(training, columns, settings, groups)
     ci = np.asarray(results.conf_int())
@@ -227,7 +251,7 @@ class ClassifierEvaluation:
     in_sample_folds: int
     missions: tuple[str, ...]
     scores: np.ndarray = field(repr=False)
-    labels: np.ndarray = field(repr=False)
+    labels: np.ndarray = field(repr=False)  # `sample_labels`: 1 fault, 0 normal, -1 recovering
     kinds: np.ndarray = field(repr=False)
     auc: float
     at_fpr_limit: OperatingPoint
@@ -255,7 +279,8 @@ class ClassifierEvaluation:
                 "per_kind_auc": dict(self.per_kind_auc), "youden": self.youden.as_json(),
                 "events": self.events.as_json(), "missions": len(self.missions), "scheme": self.scheme,
                 "folds": self.folds, "in_sample": self.in_sample, "in_sample_folds": self.in_sample_folds,
-                "samples": int(self.labels.size), "fault_samples": int(self.labels.sum()),
+                "samples": int(self.labels.size), "fault_samples": int((self.labels == 1).sum()),
+                "recovering_samples": int((self.labels < 0).sum()),
                 "in_fold": dict(self.in_fold), **self.intervals, "isolation": self.isolation,
                 "lost_samples": self.lost_samples}
 
@@ -271,8 +296,8 @@ def per_kind_auc(labels: np.ndarray, kinds: np.ndarray, scores: np.ndarray) -> d
 
 
 def in_sample_threshold(model: Any, rows: pd.DataFrame, fpr_limit: float) -> float:
-    """The threshold a fold chooses on its own training ``rows``: highest TPR at FPR ≤ ``fpr_limit`` of the
-    fold model's scores of them (`operating_points`)."""
+    """The threshold a fold chooses on its own training ``rows`` (`labelled_rows`): highest TPR at FPR ≤
+    ``fpr_limit`` of the fold model's scores of them (`operating_points`)."""
     y = rows["fault"].to_numpy()
     scores = fault_probability(model, rows)
     return operating_points(y, scores, fpr_limit)[0].threshold
@@ -296,15 +321,16 @@ def out_of_fold_scores(training: pd.DataFrame, indicator_set: str, settings: Cla
     limit = float(settings.evaluation.fpr_limit)
     scores = np.full(len(training), np.nan)
     thresholds = np.full(len(training), np.nan)
-    y = training["fault"].to_numpy()
+    y = sample_labels(training, settings)
+    fitted = y >= 0
     if full is None:
-        full, _ = _logit(training, columns, settings, None)
+        full, _ = _logit(training[fitted], columns, settings, None)
     in_sample = 0
     for g in np.unique(groups):
         held = groups == g
-        train = training[~held]
-        if np.unique(y[~held]).size < 2:
-            model, train, in_sample = full, training, in_sample + 1
+        train = training[~held & fitted]
+        if np.unique(y[~held & fitted]).size < 2:
+            model, train, in_sample = full, training[fitted], in_sample + 1
         else:
             model, _ = _logit(train, columns, settings, None, start=full)
         scores[held] = fault_probability(model, training[held])
@@ -342,12 +368,12 @@ def mission_bootstrap(training: pd.DataFrame, scores: np.ndarray, thresholds: np
         (used) and ``bootstrap_left_out``.
     """
     ev = settings.evaluation
-    labels = training["fault"].to_numpy(np.int64)
+    labels = sample_labels(training, settings)
     groups, names = pd.factorize(training["mission"].to_numpy())
     m = len(names)
     alarm = scores >= thresholds
-    positives = np.bincount(groups, weights=labels, minlength=m)
-    negatives = np.bincount(groups, weights=1 - labels, minlength=m)
+    positives = np.bincount(groups, weights=(labels == 1).astype(float), minlength=m)
+    negatives = np.bincount(groups, weights=(labels == 0).astype(float), minlength=m)
     hits = np.bincount(groups, weights=(alarm & (labels == 1)).astype(float), minlength=m)
     false_alarms, hours = np.zeros(m), np.zeros(m)
     for k, name in enumerate(names):
@@ -389,7 +415,7 @@ def in_fold_summary(training: pd.DataFrame, scores: np.ndarray, thresholds: np.n
         set lacks the residual columns the signatures read.
     """
     ev = settings.evaluation
-    y = training["fault"].to_numpy(np.int64)
+    y = sample_labels(training, settings)
     alarm = scores >= thresholds
     events = event_summary(training, scores, thresholds, grace_s=ev.detection_grace_s, merge_s=ev.alarm_merge_s,
                            lead_s=ev.detection_lead_s)
@@ -408,19 +434,20 @@ def evaluate_scores(training: pd.DataFrame, scores: np.ndarray, thresholds: np.n
                     lost_samples: int = 0) -> ClassifierEvaluation:
     """ROC, AUC, operating points, per-kind AUC, event figures, in-fold figures, bootstrap intervals and
     isolation of given scores of ``training``'s rows, with each row's in-fold ``thresholds``."""
-    y = training["fault"].to_numpy(np.int64)
-    if np.unique(y).size < 2:
+    y = sample_labels(training, settings)
+    labelled = y >= 0
+    if np.unique(y[labelled]).size < 2:
         raise ClassifyError(f"classifier {indicator_set}", "evaluation needs both fault and normal samples")
     kinds = training["fault_kind"].to_numpy(str)
     limit = float(settings.evaluation.fpr_limit)
-    strict, youden, fpr, tpr = operating_points(y, scores, limit)
+    strict, youden, fpr, tpr = operating_points(y[labelled], scores[labelled], limit)
     ev = settings.evaluation
     events = event_summary(training, scores, strict.threshold, grace_s=ev.detection_grace_s,
                            merge_s=ev.alarm_merge_s, lead_s=ev.detection_lead_s)
     in_fold, isolation = in_fold_summary(training, scores, thresholds, settings)
     return ClassifierEvaluation(indicator_set, scheme, folds, in_sample_folds,
                                 tuple(sorted(training["mission"].astype(str).unique())), scores, y, kinds,
-                                float(roc_auc_score(y, scores)), strict, youden, limit, fpr, tpr,
+                                float(roc_auc_score(y[labelled], scores[labelled])), strict, youden, limit, fpr, tpr,
                                 per_kind_auc(y, kinds, scores), events, training, thresholds, in_fold,
                                 mission_bootstrap(training, scores, thresholds, settings), isolation, lost_samples)
 
@@ -433,7 +460,8 @@ def evaluate_classifier(training: pd.DataFrame, indicator_set: str, settings: Cl
     (reported; `pipeline.classify.indicators.training_set` itself loses none). ``fitted``: `fit_classifier`'s
     result on the same ``training``, whose coefficients start the folds instead of a second full fit.
     """
-    if fitted is not None and (fitted.indicator_set != indicator_set or fitted.samples != len(training)):
+    if fitted is not None and (fitted.indicator_set != indicator_set
+                               or fitted.samples != int((sample_labels(training, settings) >= 0).sum())):
         raise ClassifyError(f"classifier {indicator_set}", "the given fit is of other training rows")
     scores, scheme, folds, in_sample, thresholds = out_of_fold_scores(
         training, indicator_set, settings, None if fitted is None else fitted.results)
@@ -481,7 +509,7 @@ def prospective_evaluation(training: pd.DataFrame, indicator_set: str, settings:
     splits = prospective_split(training, vehicles)
     parts, scores, thresholds, skipped = [], [], [], {}
     for vehicle, split in splits.items():
-        past = training[training["mission"].isin(split["fitted"])]
+        past = labelled_rows(training[training["mission"].isin(split["fitted"])], settings)
         future = training[training["mission"].isin(split["scored"])]
         if past["fault"].nunique() < 2 or future.empty:
             skipped[vehicle] = "the missions before the split hold one class only" if not future.empty else "none after"

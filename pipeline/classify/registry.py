@@ -43,8 +43,8 @@ from sklearn.metrics import roc_auc_score
 from pipeline.archive.store import METADATA_NAME
 from pipeline.classify.figures import roc_figure, sigmoid_figure
 from pipeline.classify.indicators import indicator_meaning
-from pipeline.classify.pooled import (ClassifierEvaluation, ClassifierFit, design_matrix, model_columns,
-                                      out_of_fold_scores)
+from pipeline.classify.pooled import (ClassifierEvaluation, ClassifierFit, design_matrix, labelled_rows,
+                                      model_columns, out_of_fold_scores, sample_labels)
 from pipeline.classify.settings import ClassifierSettings, ClassifyError, load_classifier_settings
 
 DESCRIPTION_TAG = "mlflow.note.content"
@@ -195,7 +195,8 @@ def rescore_auc(results: Any, training: pd.DataFrame, settings: ClassifierSettin
         return None
     probe = dataclasses.replace(settings, indicator_sets=MappingProxyType({"registered": columns}))
     scores, *_ = out_of_fold_scores(training, "registered", probe)
-    return float(roc_auc_score(training["fault"].to_numpy(), scores))
+    labels = sample_labels(training, settings)
+    return float(roc_auc_score(labels[labels >= 0], scores[labels >= 0]))
 
 
 def _metrics(evaluation: ClassifierEvaluation) -> dict[str, float]:
@@ -403,7 +404,7 @@ def log_classifier(fit: ClassifierFit, evaluation: ClassifierEvaluation, *, trac
     alias = str(cfg.champion_alias)
     figures_dir = Path(figures_dir)
     roc_path = roc_figure([evaluation], figures_dir / f"roc_{fit.indicator_set}.png")
-    sigmoid_path = sigmoid_figure(fit, training, figures_dir / f"sigmoid_{fit.indicator_set}.png",
+    sigmoid_path = sigmoid_figure(fit, labelled_rows(training, settings), figures_dir / f"sigmoid_{fit.indicator_set}.png",
                                   bins=int(settings.evaluation.sigmoid_bins))
     data_digest = training_digest(training)
     version_key = fit_digest(training, fit.indicator_set, settings, code_version)

@@ -79,6 +79,42 @@ def test_the_pooled_fit_starts_the_folds_with_the_same_scores():
         evaluate_classifier(training.iloc[1:], "simulated", SETTINGS, fitted=fitted)
 
 
+def _with_transient(training: pd.DataFrame, rng: np.random.Generator, after_s: float) -> pd.DataFrame:
+    """``training`` with 30 s of fault-sized indicator values starting ``after_s`` after each episode ends."""
+    out = training.copy()
+    for _, rows in out.groupby("mission"):
+        end = rows.loc[rows["fault"] == 1, "time"].max()
+        chosen = rows.index[(rows["time"] > end + after_s) & (rows["time"] <= end + after_s + 30.0)]
+        out.loc[chosen, "abs_pitch_residual_deg"] = out.loc[rows.index[rows["fault"] == 1], "abs_pitch_residual_deg"
+                                                            ].to_numpy()[rng.integers(0, 100, chosen.size)]
+    return out
+
+
+def test_samples_recovering_from_an_episode_belong_to_neither_class():
+    rng = np.random.default_rng(SEED + 3)
+    training = _missions(rng, separation=5.0)
+    grace = SETTINGS.evaluation.detection_grace_s
+    inside = rng.uniform(0.0, grace - 30.0)  # the transient within the grace: the vehicle recovering
+    recovering = _with_transient(training, rng, inside)
+    beyond = _with_transient(training, rng, grace + rng.uniform(10.0, 60.0))  # the same in normal flight
+    expected = 0
+    for _, rows in training.groupby("mission"):
+        end = rows.loc[rows["fault"] == 1, "time"].max()
+        expected += int(((rows["time"] > end) & (rows["time"] <= end + grace)).sum())
+    clean = evaluate_classifier(training, "simulated", SETTINGS).as_json()
+    after = evaluate_classifier(recovering, "simulated", SETTINGS).as_json()
+    normal_flight = evaluate_classifier(beyond, "simulated", SETTINGS).as_json()
+    assert after["recovering_samples"] == normal_flight["recovering_samples"] == expected > 0
+    assert after["samples"] == len(training)  # scored all the same
+    # neither the fit, the ROC nor the thresholds see the transient while the vehicle recovers ...
+    assert after["auc"] == pytest.approx(clean["auc"], abs=1e-3) and after["in_fold"]["tpr"] > 0.9
+    assert after["in_fold"]["tpr"] == clean["in_fold"]["tpr"]
+    assert after["in_fold"]["events"]["false_alarms"] == clean["in_fold"]["events"]["false_alarms"]
+    # ... but fault-sized residuals in normal flight are false alarms, and the threshold rises above the faults
+    assert normal_flight["auc"] < clean["auc"] - 0.02
+    assert normal_flight["in_fold"]["tpr"] < after["in_fold"]["tpr"] - 0.3
+
+
 def test_mission_bootstrap_is_seeded_and_widens_with_missions_that_differ():
     rng = np.random.default_rng(SEED + 1)
     alike = _missions(rng, count=8, separation=1.0)
