@@ -51,7 +51,12 @@ indicators:                # name: a column of the residual frame and a transfor
 indicator_sets:            # one pooled logistic classifier per set (Table 3.3: logit(y) ~ b0 + b1 x)
   empirical: [negative_pitch_deg]
   simulated: [abs_pitch_residual_deg]
-  combined: [abs_pitch_residual_deg, abs_pitch_residual_from_median_deg, abs_depth_rate_residual_m_s, elevator_saturated,
+  # combined takes the pitch residual beyond the mission's median, not |residual| itself: a static offset the
+  # calibration missed is no fault, and where most missions have none the two are collinear, so a fold can weigh
+  # their difference and alarm on the one mission that has it (second-plant archive: a fold weighed |residual|
+  # +4.3 and the residual beyond the median -2.6, and 60 % of its held-out mission's normal flight, 2.6 deg off
+  # the simulation throughout, alarmed; without |residual|, in-fold FPR 0.0505 -> 0.0024, LOMO AUC 0.967 -> 0.987)
+  combined: [abs_pitch_residual_from_median_deg, abs_depth_rate_residual_m_s, elevator_saturated,
              diverged, since_reinit_s, abs_pitch_prediction_error_deg, abs_depth_rate_prediction_error_m_s,
              abs_elevator_servo_residual_deg, abs_mass_position_servo_residual_mm]
   predicted: [abs_pitch_prediction_error_deg, abs_depth_rate_prediction_error_m_s]   # cannot run away (3 s ahead)
