@@ -318,9 +318,14 @@ def run_segments(vehicle: VehicleConfig | VehicleCoefficients, controls: Control
     if not np.all(np.isfinite(x0[:, unforced])):
         raise SimulationError("x0", "initial states have non-finite values")
     elevator = np.empty((len(extensions), controls.n))
+    # A Jacobian's parameter sets differ mostly in physical terms: each distinct elevator signal is built once.
+    signals: dict[tuple[float, float, float], np.ndarray] = {}
     for p, ext in enumerate(extensions):
-        offset, backlash, lag = ext.elevator_terms()
-        elevator[p] = actual_elevator(controls.elevator, controls.dt, offset, backlash, vc.elevator_delay + lag)
+        terms = ext.elevator_terms()
+        if terms not in signals:
+            offset, backlash, lag = terms
+            signals[terms] = actual_elevator(controls.elevator, controls.dt, offset, backlash, vc.elevator_delay + lag)
+        elevator[p] = signals[terms]
     physical = np.stack([ext.physical_terms() for ext in extensions])
     offsets = np.concatenate(([0], np.cumsum(length)[:-1])).astype(np.int64)
     out = np.empty((int(length.sum()), len(STATE_NAMES)))
