@@ -19,8 +19,10 @@ Tethys (osrf/lrauv, Apache-2.0; the files are named in ``configs/plants/gazebo_t
   including ω × r_fin;
 * thrust of the gz-sim Thruster law, T = C_t ρ D⁴ ω|ω|, with the propeller turning at its command;
 * disturbances the fitted model has no term for: internal-wave vertical water velocity and a horizontal
-  current (the hydrodynamic forces act on the velocity relative to the water), a pitch-sensor bias, and
-  the density step; the water's own acceleration (Froude–Krylov and added-mass forces on ν̇_c, below
+  current (the hydrodynamic forces act on the velocity relative to the water, the added mass on the
+  acceleration relative to it, as HydrodynamicsPlugin.cc differentiates the relative velocity: a current
+  fixed in the Earth turns in body axes as the hull rotates, ν̇_c = −ω × ν_c), a pitch-sensor bias, and the
+  density step; the water's own acceleration in the Earth (Froude–Krylov forces, the waves' ∂w/∂t, below
   10⁻³ m/s² for these waves) is neglected;
 * its own actuators: a rate-limited first-order elevator (and rudder) servo, and a battery drive whose
   velocity is proportional to its position error, limited to the joint's speed, at rest within a dead band.
@@ -28,9 +30,9 @@ Tethys (osrf/lrauv, Apache-2.0; the files are named in ``configs/plants/gazebo_t
 Equation of motion (SNAME body axes: x forward, y starboard, z down; origin at the hull's centre of
 buoyancy; Euler angles zyx, pitch positive nose up)::
 
-    (M_RB(r_G, I_O) + M_A) ν̇ = −C_RB(ν) ν + D(ν_r) ν_r + g(η, ρ(z)) + τ_fins(ν_r, δ) + τ_thrust(ω)
+    (M_RB(r_G, I_O) + M_A) ν̇ = −C_RB(ν) ν + D(ν_r) ν_r + g(η, ρ(z)) + τ_fins(ν_r, δ) + τ_thrust(ω) + M_A ν̇_c
 
-with ν_r = ν − [Rᵀ v_water; 0]. A positive elevator angle gives a nose-down moment, a positive rudder a
+with ν_c = [Rᵀ v_water; 0], ν_r = ν − ν_c and ν̇_c = −ω × ν_c. A positive elevator angle gives a nose-down moment, a positive rudder a
 negative yaw moment (the project's conventions).
 
 A hidden catalogue effect (names of `pipeline.vehicle.extensions.CATALOGUE`) acts in the plant's own terms:
@@ -591,7 +593,14 @@ def plant_derivative(pc: PlantCoefficients, water: WaterColumn, x: np.ndarray, t
     dp = hull_damping(pc, pitch_damping_scale, ur, vr, wr, p, q, r)
     fn = fin_forces(pc, lift_slope_scale, density, elevator, rudder, ur, vr, wr, p, q, r, elevator_lift_factor)
     thrust = thruster_force(pc, density, propeller_rate)
-    tau = (hs[0] + rb[0] + dp[0] + fn[0] + thrust, hs[1] + rb[1] + dp[1] + fn[1], hs[2] + rb[2] + dp[2] + fn[2],
+    # The added mass acts on the acceleration relative to the water, ν̇_r = ν̇ − ν̇_c: a current fixed in the
+    # Earth turns in body axes as the hull rotates, ν̇_c = −ω × ν_c, so M_A ν̇_c joins the forces. Without it a
+    # current of 0.05–0.25 m/s changed the pitch damping a fitted model sees by −30 to +25 % between missions.
+    uc, vc, wc = u - ur, v - vr, w - wr
+    added = (-pc.added_mass_x * (r * vc - q * wc), -pc.added_mass_y * (p * wc - r * uc),
+             -pc.added_mass_z * (q * uc - p * vc))
+    tau = (hs[0] + rb[0] + dp[0] + fn[0] + thrust + added[0], hs[1] + rb[1] + dp[1] + fn[1] + added[1],
+           hs[2] + rb[2] + dp[2] + fn[2] + added[2],
            hs[3] + rb[3] + dp[3] + fn[3], hs[4] + rb[4] + dp[4] + fn[4] + pitch_moment,
            hs[5] + rb[5] + dp[5] + fn[5])
     for i in range(6):

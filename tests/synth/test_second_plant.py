@@ -266,6 +266,30 @@ def test_water_column_profiles():
     assert np.std(shallow) < 0.1 * np.std(mid)
 
 
+@pytest.mark.parametrize("elevator_deg", [8.0, -5.0])
+def test_a_uniform_current_leaves_the_motion_through_the_water_unchanged(elevator_deg):
+    """Galilean invariance: in a current fixed in the Earth the hull moves through the water as in still water,
+    only carried along. Open loop (the closed loop's quantised sensors would amplify round-off), started with
+    the same velocity through the water: pitch and depth agree to round-off. With the added mass acting on the
+    ground acceleration instead of the relative one they differed by 0.16-0.21 deg within two minutes."""
+    pc = PLANT.coefficients
+    rng = np.random.default_rng(SEED + 4)
+    speed, direction = rng.uniform(*PLANT.disturbances.current_speed_range), rng.uniform(0.0, 2.0 * math.pi)
+    current = still_water(PLANT.disturbances)._replace(current_north=speed * math.cos(direction),
+                                                       current_east=speed * math.sin(direction))
+    through_water = cruise_state(pc)
+    carried = through_water.copy()
+    carried[0] += current.current_north  # heading 0, level: body x is north, body y east
+    carried[1] += current.current_east
+    inputs = dict(elevator=math.radians(elevator_deg), propeller_rate=cruise_propeller_rate(),
+                  battery=neutral_battery(pc), duration_s=120.0)
+    still = open_loop(pc, through_water, **inputs)
+    drifting = open_loop(pc, carried, water=current, **inputs)
+    assert np.ptp(np.degrees(still[:, 10])) > 5.0  # the elevator pitches the hull: the test has motion to compare
+    assert np.degrees(np.max(np.abs(drifting[:, 10] - still[:, 10]))) < 1e-6
+    assert np.max(np.abs(drifting[:, 8] - still[:, 8])) < 1e-6
+
+
 def test_current_drift_and_pitch_bias_are_in_the_flight():
     rng = np.random.default_rng(SEED + 3)
     plan = _plan(1800.0, SEED + 3)
