@@ -20,7 +20,8 @@ windows at once.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections import OrderedDict
+from dataclasses import dataclass, field
 from typing import Iterable, Sequence
 
 import numpy as np
@@ -42,6 +43,8 @@ from pipeline.vehicle.model import (
 
 DEFAULT_FORCED_STATES: tuple[str, ...] = ("u", "p", "phi")
 """States the reference takes from the log at every step (§3.2)."""
+
+_ACTING_ELEVATORS_KEPT = 4  # a Jacobian asks for its base point's and at most three perturbed ones in turn
 
 
 @dataclass(frozen=True)
@@ -71,6 +74,7 @@ class ControlSeries:
     torque: np.ndarray
     mass_position: np.ndarray
     buoyancy_volume: np.ndarray
+    _acting_elevators: OrderedDict = field(default_factory=OrderedDict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.dt) and self.dt > 0):
@@ -93,6 +97,21 @@ class ControlSeries:
     @property
     def n(self) -> int:
         return self.elevator.shape[0]
+
+    def acting_elevator(self, offset: float, backlash: float, delay: float) -> np.ndarray:
+        """`actual_elevator` of this series' elevator [rad] (read-only). The last few are kept: a fit asks for
+        the same one once per coefficient of every Jacobian, and over a long record each costs a pass."""
+        key = (offset, backlash, delay)
+        signal = self._acting_elevators.get(key)
+        if signal is None:
+            signal = actual_elevator(self.elevator, self.dt, offset, backlash, delay)
+            signal.setflags(write=False)
+            self._acting_elevators[key] = signal
+            if len(self._acting_elevators) > _ACTING_ELEVATORS_KEPT:
+                self._acting_elevators.popitem(last=False)
+        else:
+            self._acting_elevators.move_to_end(key)
+        return signal
 
     @classmethod
     def constant(cls, n: int, dt: float, *, elevator: float = 0.0, rudder: float = 0.0, thrust: float = 0.0,
@@ -261,7 +280,10 @@ def _forced_mask(forced_states: Iterable[str]) -> np.ndarray:
     return mask
 
 
-def _measured_array(measured: np.ndarray | None, n: int, mask: np.ndarray) -> np.ndarray:
+def _measured_array(measured: np.ndarray | None, n: int, mask: np.ndarray, start: np.ndarray,
+                    length: np.ndarray) -> np.ndarray:
+    """``measured`` as the kernel reads it, its forced states checked on the samples the segments cover (a
+    fit's windows are a fraction of a long record, checked once per simulation)."""
     if measured is None:
         if mask.any():
             raise SimulationError("measured", "forced states need a measured state series")
@@ -269,8 +291,10 @@ def _measured_array(measured: np.ndarray | None, n: int, mask: np.ndarray) -> np
     values = np.ascontiguousarray(measured, dtype=np.float64)
     if values.shape != (n, len(STATE_NAMES)):
         raise SimulationError("measured", f"expected shape ({n}, {len(STATE_NAMES)}), got {values.shape}")
-    if not np.all(np.isfinite(values[:, mask])):
-        raise SimulationError("measured", "forced states have non-finite values")
+    if mask.any():
+        covered = np.cumsum(np.bincount(start, minlength=n + 1) - np.bincount(start + length, minlength=n + 1))[:n] > 0
+        if not np.all(np.isfinite(values[np.ix_(covered, mask)])):
+            raise SimulationError("measured", "forced states have non-finite values")
     return values
 
 
@@ -303,7 +327,6 @@ def run_segments(vehicle: VehicleConfig | VehicleCoefficients, controls: Control
     """
     vc = _coefficients(vehicle)
     mask = _forced_mask(forced_states)
-    forced_values = _measured_array(measured, controls.n, mask)
     x0 = np.ascontiguousarray(x0, dtype=np.float64).reshape(-1, len(STATE_NAMES))
     start = np.ascontiguousarray(start, dtype=np.int64)
     length = np.ascontiguousarray(length, dtype=np.int64)
@@ -314,18 +337,14 @@ def run_segments(vehicle: VehicleConfig | VehicleCoefficients, controls: Control
         raise SimulationError("segments", f"segments must lie within the {controls.n} input samples")
     if np.any(param_index < 0) or np.any(param_index >= len(extensions)):
         raise SimulationError("segments", "param_index out of range")
+    forced_values = _measured_array(measured, controls.n, mask, start, length)
     unforced = ~mask
     if not np.all(np.isfinite(x0[:, unforced])):
         raise SimulationError("x0", "initial states have non-finite values")
     elevator = np.empty((len(extensions), controls.n))
-    # A Jacobian's parameter sets differ mostly in physical terms: each distinct elevator signal is built once.
-    signals: dict[tuple[float, float, float], np.ndarray] = {}
     for p, ext in enumerate(extensions):
-        terms = ext.elevator_terms()
-        if terms not in signals:
-            offset, backlash, lag = terms
-            signals[terms] = actual_elevator(controls.elevator, controls.dt, offset, backlash, vc.elevator_delay + lag)
-        elevator[p] = signals[terms]
+        offset, backlash, lag = ext.elevator_terms()
+        elevator[p] = controls.acting_elevator(offset, backlash, vc.elevator_delay + lag)
     physical = np.stack([ext.physical_terms() for ext in extensions])
     offsets = np.concatenate(([0], np.cumsum(length)[:-1])).astype(np.int64)
     out = np.empty((int(length.sum()), len(STATE_NAMES)))
