@@ -64,7 +64,7 @@ from pipeline.diagnose import Diagnosis, PreparedLog, diagnose_prepared, prepare
 from pipeline.diagnose.structure import write_identified_vehicle
 from pipeline.errors import ArchiveError, CalibrationError, LrauvFddError
 from pipeline.package import code_version as current_code_version
-from pipeline.structure_settings import StructureSettings, default_structure_path, load_structure_settings, refining
+from pipeline.structure_settings import StructureSettings, default_structure_path, load_structure_settings
 from pipeline.vehicle.config import VehicleConfig, default_vehicle_path, load_vehicle_config, vehicle_for
 
 
@@ -99,11 +99,12 @@ def tabulate(log: LogIdentity, vehicle: VehicleConfig, *, faults: Sequence[Fault
 
 def calibrate(tables: MissionTables, vehicle: VehicleConfig, settings: CalibrationSettings, *,
               code_version: str, excluded: np.ndarray | None = None,
-              structure: StructureSettings | None = None) -> tuple[Diagnosis, Calibration]:
-    """Diagnose the mission and take its calibrated model (`pipeline.diagnose.diagnose_prepared`). The fault
-    catalogue is never read; ``excluded`` samples are ruled out beside (only `label_comparison` passes any)."""
+              structure: StructureSettings | None = None, identify: bool = True) -> tuple[Diagnosis, Calibration]:
+    """Diagnose the mission and take its calibrated model (`pipeline.diagnose.diagnose_prepared`, which
+    ``identify`` is passed to). The fault catalogue is never read; ``excluded`` samples are ruled out beside (only
+    `label_comparison` passes any)."""
     (diagnosis,) = diagnose_prepared([prepare_log(tables, vehicle, settings, excluded=excluded)], vehicle, settings,
-                                     structure)
+                                     structure, identify=identify)
     return diagnosis, diagnosis.calibration(code_version=code_version)
 
 
@@ -177,16 +178,18 @@ def cached_calibration(tables: MissionTables, vehicle: VehicleConfig, settings: 
                        excluded: np.ndarray | None = None, vehicle_file: VehicleConfig | None = None) -> Calibration:
     """The mission's calibrated model, from the cache when its key matches, else by `calibrate` on
     ``vehicle``; where ``vehicle`` derives from ``vehicle_file`` (`archive_vehicle`), the calibration is
-    stored as one of ``vehicle_file`` (`Calibration.on_file`), and a structure identified again from this log
-    alone starts from that one (`refining`)."""
+    stored as one of ``vehicle_file`` (`Calibration.on_file`), and this log does not identify its structure
+    again: the vehicle's structure was identified from its other logs too, this one's own would absorb its
+    faults (on the second-plant test archive, a mission with ten minutes of elevator lift at 15 % not adequate
+    on the vehicle's structure took a lift slope of 2.10 from its own log, against 5.04 from all twelve and the
+    plant's 4.13)."""
     mission = str(tables.metadata.get("mission_id", "mission"))
     folder = cache_dir / mission / calibration_key(tables, vehicle, settings_path, code_version, excluded)
     path = folder / f"{mission}.calibration.yaml"
     if path.exists():
         return Calibration.read(path)
-    structure = refining(load_structure_settings()) if vehicle_file is not None else None
     _, calibration = calibrate(tables, vehicle, settings, code_version=code_version, excluded=excluded,
-                               structure=structure)
+                               identify=vehicle_file is None)
     if vehicle_file is not None:
         calibration = calibration.on_file(vehicle_file, vehicle)
     calibration.write(folder)

@@ -9,7 +9,7 @@ like every extension value inside the library.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
 from typing import Mapping
@@ -109,13 +109,6 @@ class StructureSettings:
     separating_data: Mapping[str, str]
     adequacy: AdequacySettings
     source: Path | None = None
-
-
-def refining(structure: StructureSettings) -> StructureSettings:
-    """``structure`` for identifying again, from one log, a structure already identified from the vehicle's logs
-    together: no prior draws. They guard a start far from the vehicle (the file of another one, M_uw near its bound
-    from the file's values); the vehicle's own identified structure is the informed start that one log refines."""
-    return replace(structure, fit=replace(structure.fit, prior_draws=0))
 
 
 def default_structure_path() -> Path:

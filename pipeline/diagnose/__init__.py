@@ -253,19 +253,21 @@ def diagnose_missions(tables: Sequence[MissionTables], vehicle: VehicleConfig, s
 
 
 def diagnose_prepared(prepared: Sequence[PreparedLog], vehicle: VehicleConfig, settings: CalibrationSettings,
-                      structure: StructureSettings | None = None) -> list[Diagnosis]:
+                      structure: StructureSettings | None = None, *, identify: bool = True) -> list[Diagnosis]:
     """Calibrate and diagnose prepared logs of one vehicle given together.
 
     Every log is first calibrated on ``vehicle`` (forward selection as on its own, unless a screen with every
     extension at once already leaves the model decisively inadequate, `_screen`); where that model is not
     adequate (`adequacy`) and held-out windows can show it, the structure is identified jointly from those
     logs (`structure`) and they are calibrated again on the identified model. The caller groups logs by vehicle: logs of different vehicles
-    must never be given together.
+    must never be given together. With ``identify`` False the structure stays ``vehicle``'s, whatever the
+    verdict: for logs of a vehicle whose structure was identified from its other logs too, where a log's own
+    structure would absorb its faults (`pipeline.runner.archive_vehicle`).
     """
     structure = structure if structure is not None else load_structure_settings()
-    first = [_screen(vehicle, p, settings, structure) or _calibrate(vehicle, p.data, p.windows, settings, structure)
-             for p in prepared]
-    failing = [i for i, c in enumerate(first) if c.failed and c.evidence is not None]
+    first = [(identify and _screen(vehicle, p, settings, structure))
+             or _calibrate(vehicle, p.data, p.windows, settings, structure) for p in prepared]
+    failing = [i for i, c in enumerate(first) if identify and c.failed and c.evidence is not None]
     identification, second = None, {}
     if failing:
         identification = identify_structure(vehicle, [structure_windows(prepared[i], structure, len(failing))

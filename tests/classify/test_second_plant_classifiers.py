@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from pipeline.archive import read_tables
 from pipeline.archive.store import table_paths
@@ -43,11 +44,11 @@ def test_the_vehicle_structure_is_identified_from_all_its_missions_and_the_calib
         assert calibration.vehicle_files == tuple(str(p) for p in tethys.files)
         changed = {n for n, v in identified.coefficients._asdict().items() if v != getattr(tethys.coefficients, n)}
         assert changed and changed <= {c.name for c in calibration.structure}
-        # A mission on which the jointly identified model is not adequate has its structure identified again from
-        # its own log, and one log scatters M_uw more: -16.1 to -1.0 about the plant's 0 on the four such missions
-        # here, against -23.6 from all twelve (before the windows were shared among the logs and the refit started
-        # from the identified structure only: -29.4 to +7.6 on six, -25.4).
-        assert abs(calibration.vehicle_model(tethys).coefficients.Muw) < tethys.coefficients.Muw / 3.0
+        # Every mission is calibrated on the vehicle's structure, adequate on it or not: identified again from its
+        # own log, a mission with ten minutes of elevator lift at 15 % took a lift slope of 2.10 and M_uw +71
+        # (from all twelve: 5.04 and -3.1; the plant's 4.13 and 0), and flew 2.6 deg off it in normal flight.
+        assert calibration.vehicle_model(tethys).coefficients._asdict() == pytest.approx(
+            identified.coefficients._asdict(), rel=1e-12)
     # the vehicle file and one stored calibration simulate the residuals the evaluation scored
     calibration = calibrations[0]
     data = Path(second_plant_evaluated["data"])
@@ -87,7 +88,9 @@ def test_the_model_based_classifiers_beat_the_empirical(second_plant_evaluated):
 
 def test_simulated_or_combined_auc_reaches_the_required_095(second_plant_evaluated):
     # With each mission calibrated on its own structure: 0.862 simulated, 0.870 combined; on the structure of
-    # all twelve together 0.947 / 0.940, and 0.958 combined with the residual beyond the mission's median.
+    # all twelve together 0.947 / 0.940, and 0.958 combined with the residual beyond the mission's median. With
+    # the plant's added mass on the relative acceleration, the samples recovering from a fault in neither class,
+    # combined without |residual| and no mission identifying its own structure again: 0.982 / 0.985.
     classifiers = second_plant_evaluated["result"]["classifiers"]
     assert max(classifiers["simulated"]["auc"], classifiers["combined"]["auc"]) >= 0.95
 
@@ -103,7 +106,9 @@ def _detected_in_fold(evaluated) -> dict[str, dict[str, int]]:
 def test_every_kind_is_detected_at_an_in_fold_operating_point(second_plant_evaluated):
     detected = _detected_in_fold(second_plant_evaluated)
     # By some classifier at its own in-fold operating point, as issue 12 asks. A loss of elevator lift is the
-    # hardest: one of four episodes, by the prediction error, and none with each mission's own structure.
+    # hardest: before the samples recovering from a fault left the sample-level figures, one of four episodes
+    # (by the prediction error), none once the plant's added mass acted on the relative acceleration; now four
+    # of four by simulated, combined and predicted alike.
     for kind in KINDS:
         assert max(detected[kind].values()) >= 1, kind
     for kind in ("elevator_stuck", "battery_stuck", "collision"):

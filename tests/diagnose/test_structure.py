@@ -18,7 +18,7 @@ from pipeline.diagnose.selection import Cause
 from pipeline.diagnose.structure import StructureIdentification, _classes, _posterior, explained_by_structure
 from pipeline.cli import main
 from pipeline.runner import tabulate
-from pipeline.structure_settings import CoefficientPrior, default_structure_path, load_structure_settings, refining
+from pipeline.structure_settings import CoefficientPrior, default_structure_path, load_structure_settings
 from pipeline.errors import ConfigError
 from pipeline.vehicle.config import load_vehicle_config
 
@@ -168,13 +168,6 @@ def test_logs_fitted_together_share_the_vehicles_windows_evenly(logs):
     assert starts.size == min(per_log, max(1, per_vehicle // logs)) and np.unique(starts).size == starts.size
     assert starts.size * min(logs, per_vehicle) <= per_vehicle  # one window each at least, beyond the cap
     assert starts[0] == 0 and starts[-1] >= 50 * 150 or starts.size == 1  # spread over the log, not its start
-
-
-def test_a_structure_identified_again_from_one_log_starts_only_from_the_vehicles():
-    structure = load_structure_settings()
-    again = refining(structure)
-    assert structure.fit.prior_draws > 0 and again.fit.prior_draws == 0
-    assert replace(again, fit=structure.fit) == structure  # nothing else differs
 
 
 def test_effect_prior_spreads_are_held_in_si():
