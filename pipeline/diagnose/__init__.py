@@ -234,8 +234,9 @@ def vehicle_structure(prepared: Sequence[PreparedLog], vehicle: VehicleConfig, s
     with ten minutes of elevator lift at 15 %, M_q|q| came out -22 (its fault-free neighbours: -340 and -358)
     and the mission's own calibration was inadequate (held out 2.7 deg); identified from the twelve missions of
     the second-plant test archive (``tests/classify``) together, every mission's calibration on it was adequate
-    (held out 0.25-1.25 deg) and the trimming, which judges windows under that structure, left out 5 windows of
-    that mission, all inside its faults (none under the mission's own structure). A log the screen passes still
+    (held out 0.25-1.25 deg, before that plant's added mass acted on the relative acceleration) and the trimming,
+    which judges windows under that structure, left out 5 windows of that mission, all inside its faults (none
+    under the mission's own structure). A log the screen passes still
     enters: the structure is the vehicle's, and from the 8 of those 12 missions that the screen failed alone it
     came out with M_q|q| -726 and the fins 1.53 m aft (0.85 m from all 12; the plant's: 1.05 m)."""
     structure = structure if structure is not None else load_structure_settings()
