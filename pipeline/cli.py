@@ -303,7 +303,8 @@ def build_parser() -> argparse.ArgumentParser:
     score.add_argument("--trust-local-model", action="store_true",
                        help="also load --model from a local path (unpickling runs whatever code it holds)")
     score.add_argument("--calibration", type=Path, help="the log's calibration YAML (default: calibrate the log)")
-    score.add_argument("--vehicle", type=Path, help="vehicle YAML (default: the log's vehicle, else Tethys)")
+    score.add_argument("--vehicle", type=Path, help="vehicle YAML (default: the log's vehicle, else Tethys); an "
+                                                    "identified file's structure is kept")
     score.add_argument("--tracking-uri", help="MLflow store (default configs/classifiers.yaml, or "
                                               "$LRAUV_FDD_MLFLOW_URI)")
     score.set_defaults(handler=_cmd_score)

@@ -518,7 +518,9 @@ def score_log(log_path: str | Path, model_uri: str, *, vehicle: str | Path | Non
         Vehicle YAML (default: the log's vehicle if configured, else Tethys).
     calibration : str or Path, optional
         A ``<mission>.calibration.yaml``; without it the log is calibrated first, as every log is: without a
-        catalogue, faulty windows left out by their own residual.
+        catalogue, faulty windows left out by their own residual. On a ``vehicle`` file with its structure
+        identified (``diagnose --report``, or the archive's ``vehicles/<vehicle>/<key>/``), the log keeps that
+        structure, adequate on it or not.
     tracking_uri : str, optional
         Store holding the model (default `ClassifierSettings.tracking_uri`).
     trust_local_model : bool
@@ -539,6 +541,10 @@ def score_log(log_path: str | Path, model_uri: str, *, vehicle: str | Path | Non
     if calibration is not None:
         model = Calibration.read(calibration)
     else:
-        _, model = calibrate(tables, mission_vehicle_, calibration_settings, code_version=current_code_version())
+        # A file that states the covariance of coefficients identified from logs is a vehicle's identified
+        # structure: the log keeps it, as the archive's calibrations do (`cached_calibration`), so a fault is
+        # scored on the model the classifier was trained on, not taken into a structure of the log's own.
+        _, model = calibrate(tables, mission_vehicle_, calibration_settings, code_version=current_code_version(),
+                             identify=mission_vehicle_.uncertainty is None)
     frame = residuals(tables, mission_vehicle_, model, calibration_settings, settings)
     return score_frame(frame, results, settings)

@@ -20,7 +20,7 @@ from pipeline.archive.store import table_paths
 from pipeline.calibration import Calibration
 from pipeline.calibration_settings import load_calibration_settings
 from pipeline.classify import load_classifier_settings
-from pipeline.runner import residuals
+from pipeline.runner import residuals, score_log
 from pipeline.vehicle.config import load_vehicle_config
 
 KINDS = {"elevator_loss", "elevator_stuck", "collision", "battery_stuck"}
@@ -138,3 +138,22 @@ def test_isolation_confusion_matrix_of_detected_episodes(second_plant_evaluated)
     assert confusion.shape == (len(isolation["kinds"]),) * 2
     assert confusion.sum() + isolation["unnamed"] == detected
     assert isolation["accuracy"] > 1.0 / len(isolation["kinds"]) + 0.25  # well above chance
+
+
+def test_a_log_scored_on_its_vehicles_identified_file_is_scored_as_the_archive_scored_it(second_plant_evaluated):
+    """`lrauv-fdd score --vehicle <the vehicle's identified file>` calibrates the log on that structure, as the
+    archive did, adequate on it or not. Identified again from its own log, the first mission with ten minutes of
+    elevator lift at 15 % took the loss into its structure, and its fault probabilities moved from the archive's by
+    up to 0.997 (mean 0.36 against 0.20)."""
+    archive, data = Path(second_plant_evaluated["archive"]), Path(second_plant_evaluated["data"])
+    faults = pd.read_csv(archive / "faults.csv")
+    mission = faults.loc[faults["kind"] == "elevator_loss", "mission"].iloc[0]
+    log = next(archive.rglob(f"{mission.split('_', 1)[1]}.nc4"))
+    identified = second_plant_evaluated["result"]["vehicle_structures"]["tethys"]["identified"]
+    calibration = next((data / "calibration" / mission).rglob("*.calibration.yaml"))
+    model, uri = "models:/lrauv-fault-simulated@champion", second_plant_evaluated["tracking_uri"]
+    on_file = score_log(log, model, vehicle=identified, tracking_uri=uri)
+    as_archived = score_log(log, model, calibration=calibration, tracking_uri=uri)
+    assert on_file["usable"].to_numpy().sum() > 0.9 * len(on_file), mission
+    np.testing.assert_allclose(on_file["fault_probability"].to_numpy(), as_archived["fault_probability"].to_numpy(),
+                               rtol=0, atol=1e-9, err_msg=mission)
