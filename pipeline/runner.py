@@ -99,12 +99,17 @@ def tabulate(log: LogIdentity, vehicle: VehicleConfig, *, faults: Sequence[Fault
 
 def calibrate(tables: MissionTables, vehicle: VehicleConfig, settings: CalibrationSettings, *,
               code_version: str, excluded: np.ndarray | None = None,
-              structure: StructureSettings | None = None, identify: bool = True) -> tuple[Diagnosis, Calibration]:
-    """Diagnose the mission and take its calibrated model (`pipeline.diagnose.diagnose_prepared`, which
-    ``identify`` is passed to). The fault catalogue is never read; ``excluded`` samples are ruled out beside (only
-    `label_comparison` passes any)."""
+              structure: StructureSettings | None = None) -> tuple[Diagnosis, Calibration]:
+    """Diagnose the mission and take its calibrated model (`pipeline.diagnose.diagnose_prepared`). The fault
+    catalogue is never read; ``excluded`` samples are ruled out beside (only `label_comparison` passes any).
+
+    A ``vehicle`` whose file states the covariance of coefficients identified from logs (every identified file:
+    `archive_vehicle`, ``diagnose --report``) is a vehicle's identified structure, and the log keeps it, adequate
+    on it or not: its own log would identify a structure that absorbs its faults, and a classifier trained on the
+    vehicle's missions would score it on another model. Only a file without one lets an inadequate log identify
+    its structure."""
     (diagnosis,) = diagnose_prepared([prepare_log(tables, vehicle, settings, excluded=excluded)], vehicle, settings,
-                                     structure, identify=identify)
+                                     structure, identify=vehicle.uncertainty is None)
     return diagnosis, diagnosis.calibration(code_version=code_version)
 
 
@@ -179,7 +184,7 @@ def cached_calibration(tables: MissionTables, vehicle: VehicleConfig, settings: 
     """The mission's calibrated model, from the cache when its key matches, else by `calibrate` on
     ``vehicle``; where ``vehicle`` derives from ``vehicle_file`` (`archive_vehicle`), the calibration is
     stored as one of ``vehicle_file`` (`Calibration.on_file`), and this log does not identify its structure
-    again: the vehicle's structure was identified from its other logs too, this one's own would absorb its
+    again (the identified file states its covariance, `calibrate`): the vehicle's structure was identified from its other logs too, this one's own would absorb its
     faults (on the second-plant test archive, a mission with ten minutes of elevator lift at 15 % not adequate
     on the vehicle's structure took a lift slope of 2.10 from its own log, against 5.04 from all twelve and the
     plant's 4.13)."""
@@ -188,8 +193,7 @@ def cached_calibration(tables: MissionTables, vehicle: VehicleConfig, settings: 
     path = folder / f"{mission}.calibration.yaml"
     if path.exists():
         return Calibration.read(path)
-    _, calibration = calibrate(tables, vehicle, settings, code_version=code_version, excluded=excluded,
-                               identify=vehicle_file is None)
+    _, calibration = calibrate(tables, vehicle, settings, code_version=code_version, excluded=excluded)
     if vehicle_file is not None:
         calibration = calibration.on_file(vehicle_file, vehicle)
     calibration.write(folder)
@@ -541,10 +545,6 @@ def score_log(log_path: str | Path, model_uri: str, *, vehicle: str | Path | Non
     if calibration is not None:
         model = Calibration.read(calibration)
     else:
-        # A file that states the covariance of coefficients identified from logs is a vehicle's identified
-        # structure: the log keeps it, as the archive's calibrations do (`cached_calibration`), so a fault is
-        # scored on the model the classifier was trained on, not taken into a structure of the log's own.
-        _, model = calibrate(tables, mission_vehicle_, calibration_settings, code_version=current_code_version(),
-                             identify=mission_vehicle_.uncertainty is None)
+        _, model = calibrate(tables, mission_vehicle_, calibration_settings, code_version=current_code_version())
     frame = residuals(tables, mission_vehicle_, model, calibration_settings, settings)
     return score_frame(frame, results, settings)
