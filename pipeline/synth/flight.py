@@ -317,21 +317,30 @@ def _change_times(duration_s: float, interval_range_s: tuple[float, float], rng:
         times.append(nxt)
 
 
-def draw_flight_plan(duration_s: float, settings: PlanSettings, rng: np.random.Generator) -> FlightPlan:
-    """Draw an envelope and speed and heading schedules for a mission of ``duration_s`` [s]."""
-    speed_times = _change_times(duration_s, settings.speed_interval_range_s, rng)
+def draw_flight_plan(duration_s: float, settings: PlanSettings, rng: np.random.Generator, *,
+                     speed_sweep: bool = False) -> FlightPlan:
+    """Draw an envelope and speed and heading schedules for a mission of ``duration_s`` [s].
+
+    With ``speed_sweep`` the speed schedule is a commissioning one: every level of ``speed_range`` (in
+    ``speed_quantum`` steps) for an equal share of the mission, in an order drawn, so that a structure
+    identified from the log has seen the whole speed envelope the vehicle's deployments fly."""
     low, high = settings.speed_range
     quantum = settings.speed_quantum
     steps = np.arange(math.ceil(low / quantum - 1e-9), math.floor(high / quantum + 1e-9) + 1)
     levels = np.round(steps * quantum, 12)  # 1.2, not 1.2000000000000002, in logs and truth
     if levels.shape[0] < 2:
         raise SimulationError("synth settings", "plan.speed_range holds fewer than two speed_quantum levels")
-    # every change is a change: the next level is drawn from the others
-    picks = [int(rng.integers(levels.shape[0]))]
-    for _ in speed_times[1:]:
-        step = int(rng.integers(1, levels.shape[0]))
-        picks.append((picks[-1] + step) % levels.shape[0])
-    speeds = levels[picks]
+    if speed_sweep:
+        speed_times = np.arange(levels.shape[0]) * (duration_s / levels.shape[0])
+        speeds = rng.permutation(levels)
+    else:
+        speed_times = _change_times(duration_s, settings.speed_interval_range_s, rng)
+        # every change is a change: the next level is drawn from the others
+        picks = [int(rng.integers(levels.shape[0]))]
+        for _ in speed_times[1:]:
+            step = int(rng.integers(1, levels.shape[0]))
+            picks.append((picks[-1] + step) % levels.shape[0])
+        speeds = levels[picks]
     heading_times = _change_times(duration_s, settings.heading_interval_range_s, rng)
     return FlightPlan(
         duration_s=float(duration_s),

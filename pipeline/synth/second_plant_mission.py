@@ -59,7 +59,8 @@ def synthesise_plant_mission(plant: PlantConfig, out_dir: str | Path, rng: np.ra
                              hidden_effects: EffectsRequest = EffectsRequest(),
                              faults: Sequence[FaultRequest] = (), name: str = "yoyo",
                              deployment: str | None = None,
-                             provenance: Mapping[str, Any] | None = None) -> SynthesisedMission:
+                             provenance: Mapping[str, Any] | None = None,
+                             speed_sweep: bool = False) -> SynthesisedMission:
     """Fly, log and write one second-plant mission into the archive at ``out_dir``.
 
     Parameters
@@ -81,6 +82,9 @@ def synthesise_plant_mission(plant: PlantConfig, out_dir: str | Path, rng: np.ra
     name, deployment, provenance
         Mission (script) name for the syslog, deployment folder (default: the mission's dates), and what
         the truth file records of where the mission came from.
+    speed_sweep : bool
+        Fly a commissioning speed schedule: every speed level for an equal share of the mission
+        (`pipeline.synth.flight.draw_flight_plan`).
 
     Raises
     ------
@@ -90,7 +94,7 @@ def synthesise_plant_mission(plant: PlantConfig, out_dir: str | Path, rng: np.ra
     root = Path(out_dir)
     seed = int(rng.integers(0, 2**63))
     local = np.random.default_rng(seed)
-    plan = draw_flight_plan(duration_s, settings.plan, local)
+    plan = draw_flight_plan(duration_s, settings.plan, local, speed_sweep=speed_sweep)
     effect = draw_hidden_effects(hidden_effects, settings.effect_priors, local)
     water = draw_water_column(plant.disturbances, local)
     flown = schedule_faults(faults, duration_s, plan.depth_max, settings.faults, local)  # no draw without faults

@@ -9,7 +9,7 @@ import pytest
 
 from pipeline.errors import SimulationError
 from pipeline.synth.faults import Fault
-from pipeline.synth.flight import SLOW_COLUMNS, FlightPlan, FlightRecord
+from pipeline.synth.flight import SLOW_COLUMNS, FlightPlan, FlightRecord, draw_flight_plan
 from pipeline.vehicle.extensions import ModelExtensions, actual_elevator
 
 SETTLE_S = 900.0  # the battery trim needs a few minutes to find its position
@@ -218,3 +218,17 @@ def test_flight_record_has_one_row_per_signal(flight, settings):
 def test_flight_settings_are_validated(settings, change):
     with pytest.raises(SimulationError):
         dataclasses.replace(settings.flight, **change)
+
+
+def test_a_commissioning_plan_flies_every_speed_level_for_an_equal_share(settings):
+    """``speed_sweep``: each level of ``plan.speed_range`` once, for an equal share of the mission, in an order
+    drawn; the heading and the envelope are drawn as for any mission."""
+    low, high = settings.plan.speed_range
+    levels = np.round(np.arange(low, high + 1e-9, settings.plan.speed_quantum), 12)
+    orders = set()
+    for seed in range(5):
+        plan = draw_flight_plan(7200.0, settings.plan, np.random.default_rng(seed), speed_sweep=True)
+        assert sorted(plan.speed_values.tolist()) == levels.tolist()
+        assert np.allclose(np.diff(np.append(plan.speed_change_s, 7200.0)), 7200.0 / levels.size)
+        orders.add(tuple(plan.speed_values.tolist()))
+    assert len(orders) > 1
