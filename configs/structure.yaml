@@ -203,3 +203,10 @@ adequacy:                   # the verdict on a calibrated model (pipeline/diagno
   # realisations of that noise propagated through the forced speed. 16 draws: the floor's own Monte Carlo
   # spread is about 1/sqrt(2 x 16) = 18 % in variance, 9 % in RMSE.
   speed_floor_draws: 16
+  # A held-out window flies beyond the envelope a vehicle file's structure was identified over
+  # (pipeline/diagnose/envelope.py) when its mean speed is more than this outside the identified range or the
+  # 95th percentile of its |fin angle of attack| more than this above the identified largest: half a speed-command
+  # step (configs/synth.yaml plan.speed_quantum 0.1 m/s) and one degree, about the s.d. of that percentile between
+  # windows flown at one speed (0.3-1.2 deg over the speed levels of 2 h second-plant missions).
+  envelope_speed_margin_m_s: 0.05
+  envelope_angle_margin_deg: 1.0

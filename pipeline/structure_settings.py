@@ -84,6 +84,8 @@ class AdequacySettings:
     decisive_rmse_to_noise: float
     screen_starts: int
     speed_floor_draws: int
+    envelope_speed_margin_m_s: float
+    envelope_angle_margin_deg: float
 
 
 @dataclass(frozen=True)
@@ -182,6 +184,8 @@ def load_structure_settings(path: str | Path | None = None) -> StructureSettings
     _positive(path, "adequacy.ljung_box_lags", adequacy.ljung_box_lags)
     _positive(path, "adequacy.screen_starts", adequacy.screen_starts)
     _positive(path, "adequacy.speed_floor_draws", adequacy.speed_floor_draws)
+    _positive(path, "adequacy.envelope_speed_margin_m_s", adequacy.envelope_speed_margin_m_s)
+    _positive(path, "adequacy.envelope_angle_margin_deg", adequacy.envelope_angle_margin_deg)
     return StructureSettings(
         coefficients=tuple(priors),
         effect_prior_sd=MappingProxyType(effect_sd),

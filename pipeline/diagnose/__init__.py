@@ -39,6 +39,7 @@ from pipeline.diagnose.adequacy import (
     floor_with_speed,
 )
 from pipeline.diagnose.analysis import WindowResiduals, independence, window_residuals
+from pipeline.diagnose.envelope import EnvelopeCheck, check_envelope
 from pipeline.diagnose.selection import (Cause, CrossValidation, Selection, SelectionStep, estimates_at_bound,
                                         forward_selection, score_fit)
 from pipeline.diagnose.structure import LogWindows, StructureIdentification, identify_structure
@@ -77,6 +78,7 @@ class Diagnosis:
     structure: StructureIdentification | None = None
     correlations: Mapping[str, float] = field(default_factory=dict)
     confounded: tuple[tuple[Cause, tuple[str, ...]], ...] = ()
+    envelope: EnvelopeCheck | None = None  # held-out windows against the envelope the model was identified over
 
     def calibration(self, *, code_version: str) -> Calibration:
         """The mission's calibrated model: every extension's value, the named causes' intervals and, when the
@@ -122,6 +124,7 @@ class Diagnosis:
             "equivalence_classes": [list(members) for members in self.equivalence_classes],
             "parameters": self.extensions.in_units(),
             "heldout": heldout,
+            "envelope": self.envelope.as_json() if self.envelope is not None else None,
         }
 
 
@@ -295,7 +298,7 @@ def diagnose_prepared(prepared: Sequence[PreparedLog], vehicle: VehicleConfig, s
             adequacy = Adequacy(INADEQUATE if after.failed else STRUCTURE_IDENTIFIED, after.evidence, after.failed,
                                 before.evidence, before.failed, before.basis)
         out.append(_diagnosis(vehicle, p.data, p.windows, settings, after or before, adequacy,
-                              identification if after is not None else None))
+                              identification if after is not None else None, structure))
     return out
 
 
@@ -323,8 +326,22 @@ def confounded_with_structure(causes: Sequence[Cause], structure: StructureIdent
     return tuple(kept), tuple(confounded)
 
 
+def _envelope_check(final: _Calibrated, data: MissionData, windows: WindowSelection,
+                    identified: StructureIdentification | None, settings: StructureSettings) -> EnvelopeCheck | None:
+    """The held-out windows against the envelope of the model scored on them: the structure identified from
+    these logs, else the vehicle file's (None for a file that states none, such as ``tethys.yaml``)."""
+    envelope = identified.envelope if identified is not None else final.vehicle.envelope
+    if envelope is None or final.heldout is None:
+        return None
+    rmse = np.degrees(np.sqrt(np.mean(final.heldout.pitch ** 2, axis=1)))
+    return check_envelope(envelope, data, final.vehicle, windows.heldout_starts, windows.length, rmse,
+                          settings.adequacy.envelope_speed_margin_m_s,
+                          math.radians(settings.adequacy.envelope_angle_margin_deg))
+
+
 def _diagnosis(base: VehicleConfig, data: MissionData, windows: WindowSelection, settings: CalibrationSettings,
-               final: _Calibrated, adequacy: Adequacy, structure: StructureIdentification | None) -> Diagnosis:
+               final: _Calibrated, adequacy: Adequacy, structure: StructureIdentification | None,
+               structure_settings: StructureSettings) -> Diagnosis:
     selection = final.selection
     causes, confounded = confounded_with_structure(selection.causes, structure, data.mission)
     # Residuals are evaluated with every extension as a named input, so both models share one problem.
@@ -342,6 +359,7 @@ def _diagnosis(base: VehicleConfig, data: MissionData, windows: WindowSelection,
         separating_advice=selection.separating_advice, extensions=selection.final.fit.extensions(),
         heldout_before=before, heldout_after=final.heldout, adequacy=adequacy, base_vehicle=base,
         at_bound=selection.at_bound, within_uncertainty=selection.within_uncertainty, structure=structure, correlations=selection.correlations,
+        envelope=_envelope_check(final, data, windows, structure, structure_settings),
     )
 
 

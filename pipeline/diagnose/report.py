@@ -73,7 +73,8 @@ def _save(fig: plt.Figure, path: Path) -> None:
 
 def markdown(diagnosis: "Diagnosis", figures: dict[str, str]) -> str:
     d = diagnosis.as_json()
-    lines = [f"# Diagnosis of {d['mission']}", "", diagnosis.adequacy.sentence(), "",
+    envelope = diagnosis.envelope.sentence() if diagnosis.envelope is not None else ""
+    lines = [f"# Diagnosis of {d['mission']}", "", diagnosis.adequacy.sentence(), "", *([envelope, ""] if envelope else []),
              f"Windows of normal flight used: {d['windows_used']} ({diagnosis.fit_windows} fitted, "
              f"{diagnosis.heldout_windows} held out); rejected: {dict(diagnosis.rejected) or 'none'}.", "",
              "## What the baseline model gets wrong", "",

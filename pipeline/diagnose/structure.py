@@ -51,11 +51,12 @@ from scipy.stats import qmc
 from pipeline.atomic import atomic_path
 from pipeline.calibrate import FitResult, FreeCoefficient, WindowProblem, fit
 from pipeline.calibration_settings import CalibrationSettings
+from pipeline.diagnose.envelope import envelope_of
 from pipeline.diagnose.selection import estimates_at_bound, jackknife_interval, lowo_steps, gauss_newton_shift
 from pipeline.mission_data import MissionData
 from pipeline.jit import on_one_blas_thread
 from pipeline.structure_settings import StructureFitSettings, StructureSettings
-from pipeline.vehicle.config import CoefficientUncertainty, VehicleConfig
+from pipeline.vehicle.config import CoefficientUncertainty, FlightEnvelope, VehicleConfig
 from pipeline.vehicle.extensions import CARRIED_BY, EXTENSION_NAMES, coefficients_absorbing
 
 
@@ -176,6 +177,7 @@ class StructureIdentification:
     # per-log effects the structure explains jointly (`explained_by_structure`): name → (R, coefficients)
     explained_effects: Mapping[str, tuple[float, tuple[str, ...]]] = field(default_factory=dict)
     uncertainty: CoefficientUncertainty | None = None  # of ``estimates``, for the identified vehicle file
+    envelope: FlightEnvelope | None = None  # where the fitted windows flew, for the identified vehicle file
 
 
 @dataclass(frozen=True)
@@ -378,9 +380,13 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
                                                      for n in c)) for c in classes}
     identified = vehicle.replace(**{e.name: e.estimate for e in estimates})
     uncertainty = CoefficientUncertainty(names, covariance)
-    return StructureIdentification(tuple(log.data.mission for log in logs), tuple(estimates), effects,
+    missions = tuple(log.data.mission for log in logs)
+    envelope = envelope_of([(log.data, log.starts, log.length) for log in logs], identified,
+                           f"the {sum(log.starts.size for log in logs)} windows of {', '.join(missions)} the structure "
+                           "was fitted on")
+    return StructureIdentification(missions, tuple(estimates), effects,
                                    tuple(map(float, posterior.singular)), determined, tuple(classes), advice, identified, result,
-                                   explained, uncertainty)
+                                   explained, uncertainty, envelope)
 
 
 def _identified_values(vehicle: VehicleConfig, problem: JointProblem, names: Sequence[str], carried: bool,
@@ -432,6 +438,8 @@ def write_identified_vehicle(identification: StructureIdentification, base: Vehi
                 "base": os.path.relpath(base_file.resolve(), path.parent.resolve()), "coefficients": coefficients}
     if identification.uncertainty is not None:
         document["covariance"] = identification.uncertainty.as_yaml()
+    if identification.envelope is not None:
+        document["envelope"] = identification.envelope.as_yaml()
     with atomic_path(path) as tmp:
         tmp.write_text(yaml.safe_dump(document, sort_keys=False))
     return path

@@ -5,7 +5,9 @@ configuration is a file with ``base: <other file>`` that overrides only some coe
 same mapping or a bare number (the unit and source of the base are kept, the source notes the override).
 A file whose coefficients were identified from logs may state their joint uncertainty,
 ``covariance: {names: [...], matrix: [[...]]}`` (SI units, the order of ``names``); only the file that states
-it carries it, and a changed model (`VehicleConfig.replace`) no longer does.
+it carries it, and a changed model (`VehicleConfig.replace`) no longer does. Such a file may also state the
+flight envelope its coefficients were identified over, ``envelope: {speed: [low, high], fin_angle_of_attack: a,
+source: ...}`` (m/s, rad; `FlightEnvelope`), carried the same way.
 """
 from __future__ import annotations
 
@@ -23,7 +25,7 @@ from pipeline.yaml_file import read_yaml_mapping
 from pipeline.vehicle.coefficients import VehicleCoefficients
 
 COEFFICIENT_NAMES: tuple[str, ...] = VehicleCoefficients._fields
-_TOP_LEVEL_KEYS = {"name", "description", "base", "coefficients", "covariance"}
+_TOP_LEVEL_KEYS = {"name", "description", "base", "coefficients", "covariance", "envelope"}
 _ENTRY_KEYS = {"value", "unit", "source", "appendix_a"}
 
 
@@ -43,6 +45,8 @@ class VehicleConfig:
         The files this configuration was read from, base first.
     uncertainty : CoefficientUncertainty or None
         The joint uncertainty of identified coefficients that the top file states, if any.
+    envelope : FlightEnvelope or None
+        The flight envelope those coefficients were identified over, if the top file states it.
     """
 
     name: str
@@ -52,6 +56,7 @@ class VehicleConfig:
     sources: Mapping[str, str] = field(repr=False)
     files: tuple[Path, ...] = ()
     uncertainty: "CoefficientUncertainty | None" = field(default=None, repr=False, compare=False)
+    envelope: "FlightEnvelope | None" = field(default=None, repr=False, compare=False)
 
     @property
     def key(self) -> tuple[str, tuple[str, ...]]:
@@ -65,7 +70,8 @@ class VehicleConfig:
         if unknown:
             raise ConfigError(self.name, f"unknown coefficient(s) {sorted(unknown)}")
         return VehicleConfig(self.name, self.description, self.coefficients._replace(**changes),
-                             self.units, self.sources, self.files, None if changes else self.uncertainty)
+                             self.units, self.sources, self.files, None if changes else self.uncertainty,
+                             None if changes else self.envelope)
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,6 +107,40 @@ def _uncertainty(path: Path, raw: Any) -> CoefficientUncertainty:
             or np.linalg.eigvalsh(correlation).min() < -1e-9:
         raise ConfigError(path, "covariance.matrix: not symmetric positive semi-definite")
     return CoefficientUncertainty(tuple(str(n) for n in names), matrix)
+
+
+@dataclass(frozen=True)
+class FlightEnvelope:
+    """Where the windows that identified a vehicle's coefficients flew: the range of their mean speeds
+    [m/s] and the largest of their 95th percentiles of |fin angle of attack| [rad]
+    (`pipeline.diagnose.envelope`). Outside it the coefficients are extrapolated: a stall angle, say, that no
+    window reached is its prior."""
+
+    speed_low: float
+    speed_high: float
+    fin_angle_of_attack: float
+    source: str = ""
+
+    def as_yaml(self) -> dict[str, Any]:
+        return {"speed": [float(self.speed_low), float(self.speed_high)],
+                "fin_angle_of_attack": float(self.fin_angle_of_attack), "source": self.source}
+
+
+def _envelope(path: Path, raw: Any) -> FlightEnvelope:
+    if not isinstance(raw, dict) or not {"speed", "fin_angle_of_attack"} <= set(raw) <= {"speed", "fin_angle_of_attack",
+                                                                                          "source"}:
+        raise ConfigError(path, "envelope: expected a mapping with 'speed', 'fin_angle_of_attack' and 'source'")
+    speed, angle = raw["speed"], raw["fin_angle_of_attack"]
+    if not (isinstance(speed, list) and len(speed) == 2 and all(_is_number(v) for v in speed)
+            and 0.0 <= speed[0] <= speed[1]):
+        raise ConfigError(path, f"envelope.speed: expected [low, high] in m/s with 0 <= low <= high, got {speed!r}")
+    if not (_is_number(angle) and 0.0 <= angle <= math.pi / 2):
+        raise ConfigError(path, f"envelope.fin_angle_of_attack: expected an angle in rad within [0, pi/2], got {angle!r}")
+    return FlightEnvelope(float(speed[0]), float(speed[1]), float(angle), str(raw.get("source", "")))
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
 def _read_yaml(path: Path) -> dict[str, Any]:
@@ -184,6 +224,7 @@ def load_vehicle_config(path: str | Path) -> VehicleConfig:
         sources=MappingProxyType(sources),
         files=tuple(p for p, _ in reversed(chain)),
         uncertainty=_uncertainty(chain[0][0], top["covariance"]) if "covariance" in top else None,
+        envelope=_envelope(chain[0][0], top["envelope"]) if "envelope" in top else None,
     )
 
 

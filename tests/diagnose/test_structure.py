@@ -106,6 +106,13 @@ def test_identified_vehicle_file_reads_back_with_its_sources(gazebo, tethys):
         # half-widths (the jackknife's with a t quantile, up to 2.2 for the windows here, against 1.96)
         half = (entry["ci95"][1] - entry["ci95"][0]) / 2
         assert entry["ci95_clipped"] or 0.85 * half <= 1.96 * sd <= 1.5 * half, entry
+    # the windows the structure was fitted on: a later log flown elsewhere is told its coefficients are extrapolated
+    envelope = vehicle.envelope
+    assert all(r["mission"] in envelope.source for r in results)
+    assert 0.0 < envelope.speed_low <= envelope.speed_high and 0.0 < envelope.fin_angle_of_attack < 0.5
+    for result in results:
+        assert result["envelope"]["heldout_windows"] == result["heldout"]["windows"]
+        assert result["envelope"]["identified_over"]["speed_m_s"] == [envelope.speed_low, envelope.speed_high]
     markdown = (report / f"{results[0]['mission']}.md").read_text().splitlines()
     assert markdown[2].startswith("The model does not describe this vehicle") or markdown[2].startswith(
         "The vehicle file's model does not describe")
