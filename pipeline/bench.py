@@ -251,7 +251,7 @@ def bench_identify(hours: float = 6.0, seed: int = 2026) -> dict[str, Any]:
             "verdict": d["adequacy"]["verdict"], "target_s": 60, "met_cpu": bool(ours_cpu < 60)}
 
 
-def _reference_vehicle(references: int, hours: float, seed: int, folder: Path):
+def _reference_vehicle(references: int, hours: float, seed: int, folder: Path, sweep: bool):
     """The vehicle as ``lrauv-fdd diagnose --report`` identifies it from ``references`` effect-free second-plant
     missions given together (`pipeline.diagnose.structure.write_identified_vehicle`, in ``folder``), read back as
     ``diagnose --vehicle`` reads it; the file's model where it is adequate on them."""
@@ -265,7 +265,8 @@ def _reference_vehicle(references: int, hours: float, seed: int, folder: Path):
     plant, synth, rng, tables = load_plant_config(), load_synth_settings(), np.random.default_rng(seed), []
     for k in range(references):
         mission = synthesise_plant_mission(plant, folder / f"reference{k}", np.random.default_rng(int(rng.integers(2**32))),
-                                           start_s=1.6e9 + k * 86400.0, duration_s=hours * 3600.0, settings=synth)
+                                           start_s=1.6e9 + k * 86400.0, duration_s=hours * 3600.0, settings=synth,
+                                           speed_sweep=sweep)
         vehicle, log_tables = _log_tables(str(mission.log_path))
         tables.append(log_tables)
     diagnoses = diagnose_missions(tables, vehicle, load_calibration_settings())
@@ -278,7 +279,8 @@ def _reference_vehicle(references: int, hours: float, seed: int, folder: Path):
     return load_vehicle_config(write_identified_vehicle(identified, vehicle, folder / f"{vehicle.name}.identified.yaml"))
 
 
-def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027, references: int = 0) -> dict[str, Any]:
+def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027, references: int = 0,
+                sweep: bool = False) -> dict[str, Any]:
     """Issue 11's criteria on second-plant missions, from the default tethys.yaml: ``count`` missions with one
     catalogue effect hidden (kind uniform over the catalogue, size from ``configs/synth.yaml``'s prior), the
     effect named within 25 %; ``count`` with none, no catalogue cause named; every one's held-out pitch RMSE
@@ -287,7 +289,9 @@ def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027, reference
 
     With ``references`` > 0 the same missions are diagnosed from the vehicle file identified from that many
     further effect-free missions of the plant (their own generator, `_reference_vehicle`): a vehicle engineer's
-    commissioning logs, then ``diagnose --vehicle`` on each deployment."""
+    commissioning logs, then ``diagnose --vehicle`` on each deployment; with ``sweep`` those fly every speed level
+    for an equal share (`pipeline.synth.flight.draw_flight_plan`). Each mission's held-out windows beyond the
+    envelope the structure was identified over (`pipeline.diagnose.envelope`) are counted apart."""
     from pipeline.calibration_settings import load_calibration_settings
     from pipeline.diagnose import diagnose_missions
     from pipeline.synth import EffectsRequest, load_synth_settings
@@ -298,9 +302,10 @@ def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027, reference
     settings, synth, plant = load_calibration_settings(), load_synth_settings(), load_plant_config()
     rng = np.random.default_rng(seed)
     named = in_class = quiet = near_floor = near_speed_floor = 0
+    far_and_outside = []  # per mission beyond 1.5x the floor: whether any held-out window flew beyond the envelope
     start = time.perf_counter()
     keep = tempfile.TemporaryDirectory()
-    reference = _reference_vehicle(references, hours, seed + 1, Path(keep.name)) if references else None
+    reference = _reference_vehicle(references, hours, seed + 1, Path(keep.name), sweep) if references else None
     for index in range(2 * count):
         kind = str(rng.choice([spec.name for spec in CATALOGUE])) if index < count else None
         request = EffectsRequest(drawn=frozenset({kind})) if kind else EffectsRequest()
@@ -328,22 +333,32 @@ def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027, reference
         ratio, speed_ratio = evidence["rmse_to_noise"], evidence["rmse_to_floor_with_speed"]
         near_floor += ratio <= 1.5
         near_speed_floor += speed_ratio <= 1.5
+        envelope = d["envelope"]
+        outside = envelope["heldout_windows_outside"] if envelope else 0
+        if speed_ratio > 1.5:
+            far_and_outside.append(outside > 0)
+        beyond = (f"; {outside} of {envelope['heldout_windows']} held-out windows beyond the identified envelope "
+                  f"({envelope['pitch_rmse_deg_outside']:.3f} deg there, {envelope['pitch_rmse_deg_inside'] or math.nan:.3f} "
+                  "inside)" if outside else "")
         hidden = f"{kind} {truth:.3g}" if kind else "nothing"
         print(f"hidden {hidden}: named {', '.join(f'{n} {v:.3g}' for n, v in causes.items()) or 'nothing'} "
               f"({'right' if hit else 'wrong'}){f'; not told apart from the structure: {confounded}' if confounded else ''}"
               f"{f'; within the uncertainty: {uncertain}' if uncertain else ''}; verdict {d['adequacy']['verdict']}; held-out RMSE "
               f"{d['heldout'].get('pitch_rmse_deg_after', math.nan):.3f} deg, {ratio:.1f}x the pitch noise, "
-              f"{speed_ratio:.2f}x the floor with the speed's noise", flush=True)
+              f"{speed_ratio:.2f}x the floor with the speed's noise{beyond}", flush=True)
     keep.cleanup()
     source = f" from the vehicle identified from {references} reference missions" if references else ""
     print(f"{hours:g} h second-plant missions{source}: effect named within 25 % on {named}/{count} (issue 11: >= 8; reported "
           f"as not told apart from the structure on {in_class}), no cause on {quiet}/{count} without one (>= 9), held-out "
           f"RMSE within 1.5x the pitch noise on {near_floor}/{2 * count}, within 1.5x the floor with the speed's noise on "
-          f"{near_speed_floor}/{2 * count}")
-    return {"hours": hours, "seed": seed, "references": references, "named_within_25pct": named,
+          f"{near_speed_floor}/{2 * count}"
+          + (f"; of the {len(far_and_outside)} beyond it, {sum(far_and_outside)} flew held-out windows beyond the "
+             "envelope the structure was identified over" if references and far_and_outside else ""))
+    return {"hours": hours, "seed": seed, "references": references, "sweep": sweep, "named_within_25pct": named,
             "effect_in_a_structure_class": in_class,
             "no_cause_without_effect": quiet,
-            "rmse_within_1p5_noise": near_floor, "rmse_within_1p5_floor_with_speed": near_speed_floor, "missions": 2 * count, "seconds": round(time.perf_counter() - start, 1)}
+            "rmse_within_1p5_noise": near_floor, "rmse_within_1p5_floor_with_speed": near_speed_floor,
+            "beyond_1p5_floor_with_windows_outside_envelope": sum(far_and_outside), "missions": 2 * count, "seconds": round(time.perf_counter() - start, 1)}
 
 
 def bench_disturbances(hours: float = 2.0, count: int = 2, seed: int = 2029) -> dict[str, Any]:
@@ -394,12 +409,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("args", nargs="*")
     parser.add_argument("--references", type=int, default=0,
                         help="seeds: diagnose from the vehicle identified from this many effect-free missions")
+    parser.add_argument("--seed", type=int, default=2027, help="seeds: the generator of the missions' draws")
+    parser.add_argument("--sweep", action="store_true",
+                        help="seeds: the reference missions fly every speed level (a commissioning speed sweep)")
     args = parser.parse_args(argv)
     internal = {"_plain": lambda a: _partial_run_seconds(float(a[0])), "_synth": lambda a: _synthesise(float(a[0]), a[1], a[2]),
                 "_synth2": lambda a: _synthesise_second_plant(float(a[0]), a[1], a[2]),
                 "_ingest": lambda a: _ingest(a[0], a[1]), "_read": lambda a: _read_only(a[0])}
     public = {"simulate": bench_simulate, "ingest": bench_ingest, "diagnose": bench_diagnose, "identify": bench_identify,
-              "seeds": lambda: bench_seeds(references=args.references), "disturbances": bench_disturbances}
+              "seeds": lambda: bench_seeds(seed=args.seed, references=args.references, sweep=args.sweep), "disturbances": bench_disturbances}
     result = internal[args.which](args.args) if args.which in internal else public[args.which]()
     print(json.dumps(result))
     return 0
