@@ -90,7 +90,7 @@ def calibration_and_diagnosis(context: dg.AssetExecutionContext, state_table: pd
         figures = {p.name: encode_png(p) for p in sorted(Path(tmp).glob("*.png"))}
         report = report_path.read_text()
     summary = diagnosis.as_json()
-    held = summary["heldout"]
+    held, envelope = summary["heldout"], summary["envelope"]
     causes = ", ".join(f"{c['name']} {c['estimate']:.3g} {c['unit']}" for c in summary["causes"]) or "none"
     yield dg.Output(calibration, output_name="calibration", metadata=shown({
         "version": calibration.version, "vehicle": vehicle.name, "named causes": causes,
@@ -102,6 +102,8 @@ def calibration_and_diagnosis(context: dg.AssetExecutionContext, state_table: pd
         "pitch RMSE before [deg]": float(held.get("pitch_rmse_deg_before", math.nan)),
         "pitch RMSE after [deg]": float(held.get("pitch_rmse_deg_after", math.nan)),
         "cannot tell apart": "; ".join(" ~ ".join(c) for c in summary["equivalence_classes"]) or "none",
+        "beyond the identified envelope": (f"{envelope['heldout_windows_outside']} of {envelope['heldout_windows']} "
+                                           "held-out windows" if envelope else "no envelope: the vehicle file states none"),
         "report": dg.MetadataValue.md(embed_figures(report, figures)),
     }))
     yield from calibration_check_results(diagnosis, calibration_settings, settings.heldout_gain_tolerance_deg)

@@ -48,6 +48,7 @@ def test_every_mission_asset_is_materialised_with_its_metadata(materialised, sto
         diagnosis = metadata(result, "diagnosis")
         assert diagnosis["pitch RMSE after [deg]"] <= diagnosis["pitch RMSE before [deg]"]  # the check's promise
         assert "data:image/png;base64," in diagnosis["report"]
+        assert diagnosis["beyond the identified envelope"].startswith("no envelope")  # tethys.yaml states none
         assert "data:image/png;base64," in metadata(result, "residuals")["figures"]
         for value in (diagnosis["pitch RMSE before [deg]"], metadata(result, "raw_log")["size [MiB]"]):
             assert value == float(f"{value:.{load_dagster_settings().float_digits}g}")  # rounded for the UI
