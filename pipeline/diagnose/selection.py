@@ -376,10 +376,11 @@ def systematic_sd(vehicle, data: MissionData, starts, length, settings, final: F
         sd = np.sqrt(np.diag(known.covariance))
         free = [FreeCoefficient(n, 0.1 * float(s), -math.inf, math.inf) for n, s in zip(known.names, sd) if s > 0]
         kept = np.flatnonzero(sd > 0)
-        point = np.concatenate([final.values, [getattr(vehicle.coefficients, c.name) for c in free]])
-        coefficients = WindowProblem(vehicle, data, starts, length, final.names, settings, coefficients=free)
-        k = len(final.names)
-        sensitivity = gauss_newton_shift(jacobian, coefficients.residual_and_jacobian(point)[1][:, k:])
+        # the causes held at the fit (the problem's base), so that only the coefficients' columns are simulated
+        coefficients = WindowProblem(vehicle, data, starts, length, (), settings, base=final.extensions(),
+                                     coefficients=free)
+        point = np.array([getattr(vehicle.coefficients, c.name) for c in free])
+        sensitivity = gauss_newton_shift(jacobian, coefficients.residual_and_jacobian(point)[1])
         variance += np.einsum("ij,jk,ik->i", sensitivity, known.covariance[np.ix_(kept, kept)], sensitivity)
     return np.sqrt(variance)
 
