@@ -129,13 +129,15 @@ class FlightEnvelope:
 def _envelope(path: Path, raw: Any) -> FlightEnvelope:
     if not isinstance(raw, dict) or not {"speed", "fin_angle_of_attack"} <= set(raw) <= {"speed", "fin_angle_of_attack",
                                                                                           "source"}:
-        raise ConfigError(path, "envelope: expected a mapping with 'speed', 'fin_angle_of_attack' and 'source'")
+        raise ConfigError(path, "envelope: expected a mapping with 'speed', 'fin_angle_of_attack' and optionally "
+                                "'source'")
     speed, angle = raw["speed"], raw["fin_angle_of_attack"]
     if not (isinstance(speed, list) and len(speed) == 2 and all(_is_number(v) for v in speed)
             and 0.0 <= speed[0] <= speed[1]):
         raise ConfigError(path, f"envelope.speed: expected [low, high] in m/s with 0 <= low <= high, got {speed!r}")
     if not (_is_number(angle) and 0.0 <= angle <= math.pi / 2):
-        raise ConfigError(path, f"envelope.fin_angle_of_attack: expected an angle in rad within [0, pi/2], got {angle!r}")
+        raise ConfigError(path, f"envelope.fin_angle_of_attack: expected an angle in rad within [0, pi/2], "
+                                f"got {angle!r}")
     return FlightEnvelope(float(speed[0]), float(speed[1]), float(angle), str(raw.get("source", "")))
 
 

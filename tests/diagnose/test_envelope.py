@@ -106,7 +106,7 @@ def test_the_envelope_is_read_with_the_file_and_dropped_by_a_changed_model(tmp_p
 
 
 @pytest.mark.parametrize("envelope, message", [
-    ({"speed": [0.7, 1.3]}, "envelope: expected a mapping with 'speed', 'fin_angle_of_attack' and 'source'"),
+    ({"speed": [0.7, 1.3]}, "envelope: expected a mapping with 'speed', 'fin_angle_of_attack' and optionally 'source'"),
     ({"speed": [1.3, 0.7], "fin_angle_of_attack": 0.1}, "envelope.speed: expected [low, high] in m/s"),
     ({"speed": [0.7, "fast"], "fin_angle_of_attack": 0.1}, "envelope.speed: expected [low, high] in m/s"),
     ({"speed": [0.7, 1.3], "fin_angle_of_attack": 12.0}, "envelope.fin_angle_of_attack: expected an angle in rad"),
