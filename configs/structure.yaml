@@ -85,6 +85,11 @@ coefficients:
     bounds: [0.0, 5.0]
     step: 0.05
     source: "App. B: one 1 kg drop weight; it may be absent (dropped, or another configuration)"
+  buoyancy_engine_x:
+    prior_sd: 0.5
+    bounds: [-1.2, 1.2]
+    step: 0.01
+    source: "App. A does not place the buoyancy engine; on a 2.3 m hull it may sit in any of the central sections (osrf/lrauv's Gazebo Tethys has put it 0.4 and 0.137 m aft), so 0.5 m. Only a log that moves the engine determines it"
   rho:
     prior_sd: 3.0
     bounds: [995.0, 1035.0]
@@ -161,6 +166,7 @@ separating_data:            # what would separate the members of a class, for th
   x_g_fixed: "several logs of this vehicle at different battery trims given together, or battery-only pitch tests"
   drop_weight_mass: "a log before and after the drop weight is released"
   rho: "the depth rate with the buoyancy engine at neutral, or a CTD density"
+  buoyancy_engine_x: "a buoyancy-engine sweep at cruise: each setting held for minutes, the pitch it trims to"
   elevator_offset: "speed variation, and several logs given together (a constant is shared, a per-log offset is not)"
   cg_x_offset: "several logs of this vehicle given together (shared x_G, per-log offsets)"
   pitch_damping_scale: "several logs of this vehicle given together (shared M_qq, per-log scale)"

@@ -132,8 +132,8 @@ def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: Calibr
     windows, over ``initial_state_smoothing_s``. Thrust is the hull drag at
     that speed, the reference's propulsion model; the propeller torque
     acts while the propeller turns; the buoyancy engine enters relative to its median setting (a constant
-    departure from neutral is the ``buoyancy_offset`` extension), and so does the water's density where the
-    log has a CTD (`density_volume`). The logged pitch is corrected by the vehicle's ``pitch_sensor_bias``.
+    departure from neutral is the ``buoyancy_offset`` extension), at the vehicle's ``buoyancy_engine_x``, and
+    so does the water's density, at the centre of buoyancy, where the log has a CTD (`density_volume`). The logged pitch is corrected by the vehicle's ``pitch_sensor_bias``.
     """
     state, control = tables.state, tables.control
     mission = str(tables.metadata.get("mission_id", "mission"))
@@ -157,14 +157,14 @@ def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: Calibr
     measured[:, Q] = fill(smooth_ignoring_gaps(column(state, "q"), settle))
 
     propeller = fill(column(control, "propeller_rate"))
-    buoyancy = column(control, "buoyancy_volume")
-    buoyancy = fill(buoyancy - np.nanmedian(buoyancy)) if np.isfinite(buoyancy).any() else np.zeros(n)
-    buoyancy = buoyancy + density_volume(vehicle, column(state, "temperature"), column(state, "salinity"),
-                                         measured[:, Z])
+    engine = column(control, "buoyancy_volume")
+    engine = fill(engine - np.nanmedian(engine)) if np.isfinite(engine).any() else np.zeros(n)
+    buoyancy = engine + density_volume(vehicle, column(state, "temperature"), column(state, "salinity"),
+                                       measured[:, Z])
     controls = ControlSeries(dt, fill(column(control, "elevator")), fill(column(control, "rudder")),
                              _thrust(vehicle, measured[:, U]),
                              np.where(np.abs(propeller) > 0, vc.propeller_torque, 0.0),
-                             fill(column(control, "mass_position")), buoyancy)
+                             fill(column(control, "mass_position")), buoyancy, engine)
 
     win = settings.windows
     valid = state["valid"].to_numpy(bool) & control["valid"].to_numpy(bool) & np.isfinite(depth_rate)

@@ -36,6 +36,7 @@ from pipeline.vehicle.model import (
     STATE_INDEX,
     STATE_NAMES,
     center_of_gravity_x,
+    engine_buoyancy,
     inverse_mass_matrix_into,
     state_derivative_into,
     weight_and_buoyancy,
@@ -64,7 +65,11 @@ class ControlSeries:
     mass_position : ndarray
         Movable battery position [m], positive forward.
     buoyancy_volume : ndarray
-        Buoyancy engine displacement relative to neutral [m³].
+        Displaced volume beyond the vehicle's configured one [m³]: the buoyancy engine's, relative to its
+        neutral setting, and what the water's density adds (`pipeline.mission_data.density_volume`).
+    engine_volume : ndarray, optional
+        The buoyancy engine's share of ``buoyancy_volume`` [m³], which acts at the vehicle's
+        ``buoyancy_engine_x`` (`pipeline.vehicle.model.hydrostatic_forces`); by default all of it.
     """
 
     dt: float
@@ -74,13 +79,16 @@ class ControlSeries:
     torque: np.ndarray
     mass_position: np.ndarray
     buoyancy_volume: np.ndarray
+    engine_volume: np.ndarray | None = None
     _acting_elevators: OrderedDict = field(default_factory=OrderedDict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.dt) and self.dt > 0):
             raise SimulationError("controls", f"time step {self.dt!r} must be positive")
         n = None
-        for name in ("elevator", "rudder", "thrust", "torque", "mass_position", "buoyancy_volume"):
+        if self.engine_volume is None:
+            object.__setattr__(self, "engine_volume", self.buoyancy_volume)
+        for name in ("elevator", "rudder", "thrust", "torque", "mass_position", "buoyancy_volume", "engine_volume"):
             values = np.ascontiguousarray(getattr(self, name), dtype=np.float64)
             if values.ndim != 1:
                 raise SimulationError("controls", f"{name} must be one-dimensional")
@@ -175,7 +183,7 @@ def _fill_slot(vc, x_g, slot_xg, slots, claimed_a, claimed_b, next_slot, matrix,
 
 
 @kernel
-def _run_segments(vc, physical, elevator, rudder, thrust, torque, mass_position, buoyancy_volume,
+def _run_segments(vc, physical, elevator, rudder, thrust, torque, mass_position, buoyancy_volume, engine_volume,
                   forced_values, forced_mask, x0, start, length, param_index, offsets, dt, out):
     """Integrate every segment; the compiled hot loop behind `simulate` and `simulate_windows`.
 
@@ -212,6 +220,8 @@ def _run_segments(vc, physical, elevator, rudder, thrust, torque, mass_position,
             weight, buoy0 = weight_and_buoyancy(vc, buoyancy_offset, buoyancy_volume[i], x[8])
             _, buoy1 = weight_and_buoyancy(vc, buoyancy_offset, buoyancy_volume[i + 1], x[8])
             buoyh = 0.5 * (buoy0 + buoy1)
+            engine0, engine1 = engine_buoyancy(vc, engine_volume[i]), engine_buoyancy(vc, engine_volume[i + 1])
+            engineh = 0.5 * (engine0 + engine1)
             xg0 = center_of_gravity_x(vc, mass_position[i], cg_x_offset)
             xg1 = center_of_gravity_x(vc, mass_position[i + 1], cg_x_offset)
             xgh = 0.5 * (xg0 + xg1)
@@ -235,20 +245,20 @@ def _run_segments(vc, physical, elevator, rudder, thrust, torque, mass_position,
                 if forced_mask[j]:
                     forced_half[j] = 0.5 * (forced_values[i, j] + forced_next[j])
 
-            state_derivative_into(vc, x, de0, dr0, t0, q0, xg0, weight, buoy0, damping_scale, lift_scale,
+            state_derivative_into(vc, x, de0, dr0, t0, q0, xg0, weight, buoy0, engine0, damping_scale, lift_scale,
                                   slots[m0], k1)
             rk4_stage_into(x, slopes, 1, dt, stage)
             _force_states_into(forced_mask, forced_half, stage)
-            state_derivative_into(vc, stage, deh, drh, th, qh, xgh, weight, buoyh, damping_scale, lift_scale,
-                                  slots[mh], k2)
+            state_derivative_into(vc, stage, deh, drh, th, qh, xgh, weight, buoyh, engineh, damping_scale,
+                                  lift_scale, slots[mh], k2)
             rk4_stage_into(x, slopes, 2, dt, stage)
             _force_states_into(forced_mask, forced_half, stage)
-            state_derivative_into(vc, stage, deh, drh, th, qh, xgh, weight, buoyh, damping_scale, lift_scale,
-                                  slots[mh], k3)
+            state_derivative_into(vc, stage, deh, drh, th, qh, xgh, weight, buoyh, engineh, damping_scale,
+                                  lift_scale, slots[mh], k3)
             rk4_stage_into(x, slopes, 3, dt, stage)
             _force_states_into(forced_mask, forced_next, stage)
-            state_derivative_into(vc, stage, de1, dr1, t1, q1, xg1, weight, buoy1, damping_scale, lift_scale,
-                                  slots[m1], k4)
+            state_derivative_into(vc, stage, de1, dr1, t1, q1, xg1, weight, buoy1, engine1, damping_scale,
+                                  lift_scale, slots[m1], k4)
             rk4_advance_into(x, slopes, dt)
             _force_states_into(forced_mask, forced_next, x)
             for j in range(n_state):
@@ -349,7 +359,7 @@ def run_segments(vehicle: VehicleConfig | VehicleCoefficients, controls: Control
     offsets = np.concatenate(([0], np.cumsum(length)[:-1])).astype(np.int64)
     out = np.empty((int(length.sum()), len(STATE_NAMES)))
     _run_segments(vc, physical, elevator, controls.rudder, controls.thrust, controls.torque,
-                  controls.mass_position, controls.buoyancy_volume, forced_values, mask, x0, start, length,
+                  controls.mass_position, controls.buoyancy_volume, controls.engine_volume, forced_values, mask, x0, start, length,
                   param_index, offsets, float(controls.dt), out)
     return out
 

@@ -1,3 +1,4 @@
+import dataclasses
 import math
 import os
 import subprocess
@@ -63,7 +64,8 @@ def trim_root(vehicle, elevator, mass_position, speed):
     def residual(unknowns):
         x = np.zeros(12)
         x[U], x[W], x[THETA] = speed, unknowns[0], unknowns[1]
-        acc = minv @ np.array(generalized_forces(vc, x, elevator, 0.0, thrust, 0.0, x_g, weight, buoyancy, 1.0, 1.0))
+        acc = minv @ np.array(generalized_forces(vc, x, elevator, 0.0, thrust, 0.0, x_g, weight, buoyancy, 0.0, 1.0,
+                                                      1.0))
         return [acc[W], acc[Q]]
 
     solution = optimize.root(residual, [0.0, 0.0], tol=1e-12)
@@ -103,6 +105,30 @@ def test_signs_elevator_battery_buoyancy(tethys):
     assert heavy[-1, Z] > 1.0 and heavy[-1, W] > 0  # sinks (z down)
     assert light[-1, Z] < -1.0
     assert np.max(np.abs(settle(tethys, speed=0.0, mass_position=neutral, duration=300)[:, Z])) < 1e-6
+
+
+
+@pytest.mark.parametrize("engine_x", [-0.4, 0.3])
+def test_the_buoyancy_engine_pitches_the_vehicle_from_where_it_sits(tethys, engine_x):
+    """At cruise, 100 cc pumped out of an engine at x_engine: the same pitch as that volume of denser water (at
+    the centre of buoyancy) where x_engine = x_b, and a steady pitch moved by about ρgΔV (x_engine − x_b)
+    over the hydrostatic stiffness W z_G (nose up for an engine forward of x_b) where it is not."""
+    vehicle = tethys.replace(buoyancy_engine_x=engine_x)
+    vc = vehicle.coefficients
+    m = constant_manoeuvre(vc, 900.0, 0.4, speed=1.0)
+    m.controls.torque[:] = 0.0
+    volume = np.full(m.controls.n, 1e-4)
+    pitches = []
+    for share in (np.zeros_like(volume), volume):
+        controls = dataclasses.replace(m.controls, buoyancy_volume=volume, engine_volume=share)
+        pitches.append(simulate(vehicle, controls, m.measured[0], measured=m.measured, forced_states=FORCED)[-1, THETA])
+    expected = vc.rho * vc.g * 1e-4 * (engine_x - vc.x_b) / (vc.mass * vc.g * vc.z_g)
+    assert np.sign(pitches[1] - pitches[0]) == np.sign(engine_x - vc.x_b)
+    assert abs(pitches[1] - pitches[0]) == pytest.approx(abs(expected), rel=0.5)
+    at_b = tethys.replace(buoyancy_engine_x=tethys.coefficients.x_b)
+    same = [simulate(at_b, dataclasses.replace(m.controls, buoyancy_volume=volume, engine_volume=share), m.measured[0],
+                     measured=m.measured, forced_states=FORCED)[-1, THETA] for share in (np.zeros_like(volume), volume)]
+    assert same[0] == same[1]
 
 
 def end_state(vehicle, dt, duration=60.0):

@@ -23,6 +23,7 @@ coefficients:
   x_b:      {value: 0.0,           unit: m,     source: "App. A: xb (commented alternative 0.1181)"}
   y_b:      {value: 0.0,           unit: m,     source: "App. A: yb"}
   z_b:      {value: 0.0,           unit: m,     source: "App. A: zb"}
+  buoyancy_engine_x: {value: 0.0,  unit: m,     source: "App. A does not place the buoyancy engine: at the centre of buoyancy, as Eq. 2.3 takes all buoyancy (structural identification fits it from a log that moves the engine)"}
   Ixx:      {value: 3.0,           unit: kg*m2, source: "App. A: diagonal inertia tensor"}
   Iyy:      {value: 41.980233,     unit: kg*m2, source: "App. A: diagonal inertia tensor"}
   Izz:      {value: 41.980233,     unit: kg*m2, source: "App. A: diagonal inertia tensor"}

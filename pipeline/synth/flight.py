@@ -463,7 +463,8 @@ def _closed_loop_derivative(vc, ct, x, delta_e, delta_r, thrust, torque, x_g, we
     """
     if x[8] < ct.hull_radius:
         buoyancy *= max(0.0, (x[8] + ct.hull_radius) / (2.0 * ct.hull_radius))
-    state_derivative_into(vc, x, delta_e, delta_r, thrust, torque, x_g, weight, buoyancy, damping_scale,
+    # this plant holds its buoyancy engine at neutral: the engine adds no buoyancy of its own
+    state_derivative_into(vc, x, delta_e, delta_r, thrust, torque, x_g, weight, buoyancy, 0.0, damping_scale,
                           elevator_lift, inverse_mass, out)
     ext = (0.0, 0.0, 0.0, 0.0, moment, 0.0)
     touched = moment != 0.0

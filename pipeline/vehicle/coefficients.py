@@ -16,6 +16,9 @@ volume_per_depth
     Change of the displaced volume per metre of depth [m³/m]: the hull's compressibility (negative: the
     hull shrinks) and, as an apparent value, the water's stratification over the log's depths (denser
     water below acts as a volume that grows with depth); see `pipeline.vehicle.model.weight_and_buoyancy`.
+buoyancy_engine_x
+    x of the buoyancy engine [m]: the volume it displaces beyond its median setting acts there, not at the
+    centre of buoyancy (`pipeline.vehicle.model.hydrostatic_forces`).
 fin_offset
     Distance of every fin from the hull centreline [m] (App. A "zfin").
 fin_crossflow_drag, fin_min_drag, fin_oswald_efficiency
@@ -61,6 +64,7 @@ class VehicleCoefficients(NamedTuple):
     x_b: float
     y_b: float
     z_b: float
+    buoyancy_engine_x: float
     Ixx: float
     Iyy: float
     Izz: float

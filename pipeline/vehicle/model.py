@@ -71,6 +71,13 @@ def weight_and_buoyancy(vc: VehicleCoefficients, buoyancy_offset: float,
 
 
 @kernel
+def engine_buoyancy(vc: VehicleCoefficients, engine_volume: float) -> float:
+    """The buoyancy engine's share of the buoyancy [N]: ρ g ΔV for ``engine_volume`` ΔV [m³] beyond its median
+    setting, which acts at ``buoyancy_engine_x`` (`hydrostatic_forces`)."""
+    return vc.rho * vc.g * engine_volume
+
+
+@kernel
 def mass_matrix_into(vc: VehicleCoefficients, x_g: float, out: np.ndarray) -> None:
     """Fill ``out`` (6×6) with the rigid-body plus added mass matrix of Eq. 2.7 [kg, kg·m, kg·m²]."""
     m = vc.mass
@@ -141,17 +148,20 @@ def mass_matrix(vc: VehicleCoefficients, x_g: float) -> np.ndarray:
 
 
 @kernel
-def hydrostatic_forces(weight: float, buoyancy: float, x_g: float, y_g: float, z_g: float,
-                       x_b: float, y_b: float, z_b: float, sphi: float, cphi: float, sth: float,
+def hydrostatic_forces(weight: float, buoyancy: float, engine_buoyancy: float, x_g: float, y_g: float, z_g: float,
+                       x_b: float, y_b: float, z_b: float, x_engine: float, sphi: float, cphi: float, sth: float,
                        cth: float) -> tuple[float, float, float, float, float, float]:
     """Restoring forces and moments of weight and buoyancy (X_HS … N_HS of Eqs. 2.1–2.6).
 
-    Weight acts at r_G, buoyancy at r_B (Fossen 2011, Eq. 4.6). The Y and Z terms use the roll angle φ
-    (the reference's code uses ψ there, harmless only while W = B). The attitude enters as the sines
-    and cosines of φ and θ, which the caller shares with the kinematics.
+    Weight acts at r_G, buoyancy at r_B (Fossen 2011, Eq. 4.6), except ``engine_buoyancy`` [N], the buoyancy
+    engine's share of ``buoyancy``, which acts at (x_engine, y_b, z_b): Eq. 2.3 has one centre of buoyancy, but
+    the engine sits where it sits, and a log that moves it pitches the vehicle by ρ g ΔV x_engine. The Y and Z
+    terms use the roll angle φ (the reference's code uses ψ there, harmless only while W = B). The attitude
+    enters as the sines and cosines of φ and θ, which the caller shares with the kinematics.
     """
     net = weight - buoyancy
-    wx, wy, wz = x_g * weight - x_b * buoyancy, y_g * weight - y_b * buoyancy, z_g * weight - z_b * buoyancy
+    wx = x_g * weight - x_b * buoyancy - (x_engine - x_b) * engine_buoyancy
+    wy, wz = y_g * weight - y_b * buoyancy, z_g * weight - z_b * buoyancy
     return (-net * sth,
             net * cth * sphi,
             net * cth * cphi,
@@ -287,25 +297,28 @@ def kinematics(s1: float, c1: float, s2: float, c2: float, s3: float, c3: float,
 @kernel
 def generalized_forces(vc: VehicleCoefficients, x: np.ndarray, delta_e: float, delta_r: float,
                        thrust: float, torque: float, x_g: float, weight: float, buoyancy: float,
-                       pitch_damping_scale: float,
+                       engine_buoyancy: float, pitch_damping_scale: float,
                        lift_slope_scale: float) -> tuple[float, float, float, float, float, float]:
     """ΣX … ΣN, the right-hand sides of Eqs. 2.1–2.6, for state ``x`` (Eq. 2.9) and the given inputs.
 
-    ``thrust`` [N] acts along x and ``torque`` [N·m] about x (X_prop, K_prop of Eq. 2.10).
+    ``thrust`` [N] acts along x and ``torque`` [N·m] about x (X_prop, K_prop of Eq. 2.10); ``engine_buoyancy``
+    [N] is the buoyancy engine's share of ``buoyancy`` (`engine_buoyancy`).
     """
-    return generalized_forces_at(vc, x, delta_e, delta_r, thrust, torque, x_g, weight, buoyancy, pitch_damping_scale,
-                                 lift_slope_scale, math.sin(x[9]), math.cos(x[9]), math.sin(x[10]), math.cos(x[10]))
+    return generalized_forces_at(vc, x, delta_e, delta_r, thrust, torque, x_g, weight, buoyancy, engine_buoyancy,
+                                 pitch_damping_scale, lift_slope_scale, math.sin(x[9]), math.cos(x[9]),
+                                 math.sin(x[10]), math.cos(x[10]))
 
 
 @kernel
 def generalized_forces_at(vc: VehicleCoefficients, x: np.ndarray, delta_e: float, delta_r: float, thrust: float,
-                          torque: float, x_g: float, weight: float, buoyancy: float, pitch_damping_scale: float,
-                          lift_slope_scale: float, sphi: float, cphi: float, sth: float,
+                          torque: float, x_g: float, weight: float, buoyancy: float, engine_buoyancy: float,
+                          pitch_damping_scale: float, lift_slope_scale: float, sphi: float, cphi: float, sth: float,
                           cth: float) -> tuple[float, float, float, float, float, float]:
     """`generalized_forces` with the sines and cosines of φ and θ given: the state derivative shares them with
     the kinematics (the hot loop's trigonometry is about a third of its time; the same values, 7 % faster)."""
     u, v, w, p, q, r = x[0], x[1], x[2], x[3], x[4], x[5]
-    hs = hydrostatic_forces(weight, buoyancy, x_g, vc.y_g, vc.z_g, vc.x_b, vc.y_b, vc.z_b, sphi, cphi, sth, cth)
+    hs = hydrostatic_forces(weight, buoyancy, engine_buoyancy, x_g, vc.y_g, vc.z_g, vc.x_b, vc.y_b, vc.z_b,
+                            vc.buoyancy_engine_x, sphi, cphi, sth, cth)
     rb = rigid_body_forces(vc, x_g, u, v, w, p, q, r)
     dp = damping_forces(vc, pitch_damping_scale, u, v, w, p, q, r)
     bl = body_lift_forces(vc, u, v, w)
@@ -322,14 +335,14 @@ def generalized_forces_at(vc: VehicleCoefficients, x: np.ndarray, delta_e: float
 @kernel
 def state_derivative_into(vc: VehicleCoefficients, x: np.ndarray, delta_e: float, delta_r: float,
                           thrust: float, torque: float, x_g: float, weight: float, buoyancy: float,
-                          pitch_damping_scale: float, lift_slope_scale: float, inverse_mass: np.ndarray,
-                          out: np.ndarray) -> None:
+                          engine_buoyancy: float, pitch_damping_scale: float, lift_slope_scale: float,
+                          inverse_mass: np.ndarray, out: np.ndarray) -> None:
     """ẋ = f(x, u) (Eq. 2.8): body accelerations M⁻¹τ (Eq. 2.7) and Earth-frame rates, into ``out``.
 
     ``inverse_mass`` must be the inverse of `mass_matrix_into` at the same ``x_g``.
     """
     sphi, cphi, sth, cth = math.sin(x[9]), math.cos(x[9]), math.sin(x[10]), math.cos(x[10])
-    tau = generalized_forces_at(vc, x, delta_e, delta_r, thrust, torque, x_g, weight, buoyancy,
+    tau = generalized_forces_at(vc, x, delta_e, delta_r, thrust, torque, x_g, weight, buoyancy, engine_buoyancy,
                                 pitch_damping_scale, lift_slope_scale, sphi, cphi, sth, cth)
     for i in range(6):
         acc = 0.0

@@ -48,11 +48,24 @@ def test_buoyancy_grows_with_depth_by_the_volume_per_depth(tethys):
 
 def test_hydrostatics_heavy_vehicle_pushes_down_and_roll_uses_phi():
     # heavy by 10 N, rolled 30 deg, pitched 0: the net weight splits into +Y and +Z body forces
-    x, y, z, k, m, n = hydrostatic_forces(1010.0, 1000.0, 0, 0, 0.01, 0, 0, 0, math.sin(math.radians(30)),
+    x, y, z, k, m, n = hydrostatic_forces(1010.0, 1000.0, 0.0, 0, 0, 0.01, 0, 0, 0, 0.0, math.sin(math.radians(30)),
                                           math.cos(math.radians(30)), 0.0, 1.0)
     assert x == pytest.approx(0) and y == pytest.approx(5.0) and z == pytest.approx(10 * math.cos(math.radians(30)))
     # z_G below the centre of buoyancy rights the vehicle: roll moment opposes positive roll
     assert k < 0
+
+
+@pytest.mark.parametrize("x_engine", [-0.4, -0.137, 0.3])
+def test_the_buoyancy_engines_share_of_the_buoyancy_acts_at_the_engine(x_engine):
+    # level, W = B, 2 N of it from the engine: the same forces as with all of it at x_b, and a pitch moment
+    # of the engine's lift about x_b, ρgΔV (x_engine − x_b) nose up for an engine forward of x_b
+    level = (0.0, 1.0, 0.0, 1.0)
+    at_b = hydrostatic_forces(1450.0, 1450.0, 0.0, 0.0, 0.0, 0.007, 0.05, 0.0, 0.0, x_engine, *level)
+    engine = hydrostatic_forces(1450.0, 1450.0, 2.0, 0.0, 0.0, 0.007, 0.05, 0.0, 0.0, x_engine, *level)
+    assert engine[:4] == pytest.approx(at_b[:4]) and engine[5] == pytest.approx(at_b[5])
+    assert engine[4] - at_b[4] == pytest.approx(2.0 * (x_engine - 0.05))
+    # at x_b the engine is one more share of the buoyancy
+    assert hydrostatic_forces(1450.0, 1450.0, 2.0, 0.0, 0.0, 0.007, 0.05, 0.0, 0.0, 0.05, *level) == pytest.approx(at_b)
 
 
 def test_positive_elevator_pushes_tail_up_and_nose_down(tethys):
@@ -90,7 +103,7 @@ def test_lift_slope_scale_scales_lift(tethys):
 def test_forces_vanish_at_rest(tethys):
     vc = tethys.coefficients
     w, b = weight_and_buoyancy(vc, 0.0, 0.0, 0.0)
-    tau = generalized_forces(vc, np.zeros(12), 0.0, 0.0, 0.0, 0.0, 0.0, w, b, 1.0, 1.0)
+    tau = generalized_forces(vc, np.zeros(12), 0.0, 0.0, 0.0, 0.0, 0.0, w, b, 0.0, 1.0, 1.0)
     assert np.allclose(tau, 0.0, atol=1e-9)  # W - B is zero to round-off only
 
 
