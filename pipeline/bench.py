@@ -251,7 +251,7 @@ def bench_identify(hours: float = 6.0, seed: int = 2026) -> dict[str, Any]:
             "verdict": d["adequacy"]["verdict"], "target_s": 60, "met_cpu": bool(ours_cpu < 60)}
 
 
-def _reference_vehicle(references: int, hours: float, seed: int, folder: Path, sweep: bool):
+def _reference_vehicle(references: int, hours: float, seed: int, folder: Path, sweep: bool, buoyancy_sweep: bool):
     """The vehicle as ``lrauv-fdd diagnose --report`` identifies it from ``references`` effect-free second-plant
     missions given together (`pipeline.diagnose.structure.write_identified_vehicle`, in ``folder``), read back as
     ``diagnose --vehicle`` reads it; the file's model where it is adequate on them."""
@@ -266,7 +266,7 @@ def _reference_vehicle(references: int, hours: float, seed: int, folder: Path, s
     for k in range(references):
         mission = synthesise_plant_mission(plant, folder / f"reference{k}", np.random.default_rng(int(rng.integers(2**32))),
                                            start_s=1.6e9 + k * 86400.0, duration_s=hours * 3600.0, settings=synth,
-                                           speed_sweep=sweep)
+                                           speed_sweep=sweep, buoyancy_sweep=buoyancy_sweep)
         vehicle, log_tables = _log_tables(str(mission.log_path))
         tables.append(log_tables)
     diagnoses = diagnose_missions(tables, vehicle, load_calibration_settings())
@@ -280,7 +280,7 @@ def _reference_vehicle(references: int, hours: float, seed: int, folder: Path, s
 
 
 def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027, references: int = 0,
-                sweep: bool = False) -> dict[str, Any]:
+                sweep: bool = False, buoyancy_sweep: bool = False) -> dict[str, Any]:
     """Issue 11's criteria on second-plant missions, from the default tethys.yaml: ``count`` missions with one
     catalogue effect hidden (kind uniform over the catalogue, size from ``configs/synth.yaml``'s prior), the
     effect named within 25 %; ``count`` with none, no catalogue cause named; every one's held-out pitch RMSE
@@ -290,7 +290,8 @@ def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027, reference
     With ``references`` > 0 the same missions are diagnosed from the vehicle file identified from that many
     further effect-free missions of the plant (their own generator, `_reference_vehicle`): a vehicle engineer's
     commissioning logs, then ``diagnose --vehicle`` on each deployment; with ``sweep`` those fly every speed level
-    for an equal share (`pipeline.synth.flight.draw_flight_plan`). Each mission's held-out windows beyond the
+    for an equal share (`pipeline.synth.flight.draw_flight_plan`), with ``buoyancy_sweep`` every buoyancy-engine
+    setting of ``plan.buoyancy_sweep_cc``. Each mission's held-out windows beyond the
     envelope the structure was identified over (`pipeline.diagnose.envelope`) are counted apart."""
     from pipeline.calibration_settings import load_calibration_settings
     from pipeline.diagnose import diagnose_missions
@@ -305,7 +306,8 @@ def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027, reference
     far_and_outside = []  # per mission beyond 1.5x the floor: whether any held-out window flew beyond the envelope
     start = time.perf_counter()
     keep = tempfile.TemporaryDirectory()
-    reference = _reference_vehicle(references, hours, seed + 1, Path(keep.name), sweep) if references else None
+    reference = (_reference_vehicle(references, hours, seed + 1, Path(keep.name), sweep, buoyancy_sweep)
+                 if references else None)
     for index in range(2 * count):
         kind = str(rng.choice([spec.name for spec in CATALOGUE])) if index < count else None
         request = EffectsRequest(drawn=frozenset({kind})) if kind else EffectsRequest()
@@ -354,7 +356,8 @@ def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027, reference
           f"{near_speed_floor}/{2 * count}"
           + (f"; of the {len(far_and_outside)} beyond it, {sum(far_and_outside)} flew held-out windows beyond the "
              "envelope the structure was identified over" if references and far_and_outside else ""))
-    return {"hours": hours, "seed": seed, "references": references, "sweep": sweep, "named_within_25pct": named,
+    return {"hours": hours, "seed": seed, "references": references, "sweep": sweep,
+            "buoyancy_sweep": buoyancy_sweep, "named_within_25pct": named,
             "effect_in_a_structure_class": in_class,
             "no_cause_without_effect": quiet,
             "rmse_within_1p5_noise": near_floor, "rmse_within_1p5_floor_with_speed": near_speed_floor,
@@ -412,12 +415,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=2027, help="seeds: the generator of the missions' draws")
     parser.add_argument("--sweep", action="store_true",
                         help="seeds: the reference missions fly every speed level (a commissioning speed sweep)")
+    parser.add_argument("--buoyancy-sweep", action="store_true",
+                        help="seeds: the reference missions fly every buoyancy-engine setting of plan.buoyancy_sweep_cc")
     args = parser.parse_args(argv)
     internal = {"_plain": lambda a: _partial_run_seconds(float(a[0])), "_synth": lambda a: _synthesise(float(a[0]), a[1], a[2]),
                 "_synth2": lambda a: _synthesise_second_plant(float(a[0]), a[1], a[2]),
                 "_ingest": lambda a: _ingest(a[0], a[1]), "_read": lambda a: _read_only(a[0])}
     public = {"simulate": bench_simulate, "ingest": bench_ingest, "diagnose": bench_diagnose, "identify": bench_identify,
-              "seeds": lambda: bench_seeds(seed=args.seed, references=args.references, sweep=args.sweep), "disturbances": bench_disturbances}
+              "seeds": lambda: bench_seeds(seed=args.seed, references=args.references, sweep=args.sweep,
+                                             buoyancy_sweep=args.buoyancy_sweep), "disturbances": bench_disturbances}
     result = internal[args.which](args.args) if args.which in internal else public[args.which]()
     print(json.dumps(result))
     return 0

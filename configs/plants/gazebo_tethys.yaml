@@ -38,7 +38,8 @@ coefficients:
   # --- hydrostatics ----------------------------------------------------------------------------------------
   hull_volume:        {value: 0.1424922927, unit: m3,    source: "ours: neutral at 1025 kg/m3 (model.sdf's fluid density) with the engine at its neutral volume: 146.5671 / 1025 - 0.0005"}
   engine_x:           {value: -0.137,      unit: m,     source: "model.sdf.in buoyancy_engine link pose 0.137 (aft)"}
-  engine_neutral_volume: {value: 0.0005,   unit: m3,    source: "model.sdf BuoyancyEnginePlugin neutral_volume (500 cc); the engine is held there, as the logs say"}
+  engine_neutral_volume: {value: 0.0005,   unit: m3,    source: "model.sdf BuoyancyEnginePlugin neutral_volume (500 cc); the engine is held there, as the yo-yo logs say, unless the plan sweeps it"}
+  engine_rate:        {value: 3.0e-6,      unit: m3/s,  source: "the LRAUV application's testDepthVBS runs on this Gazebo model (tests/data/lrauv-app-csv): 500 -> 291 cc at about 3 cc/s"}
 
   # --- hull hydrodynamics (model.sdf HydrodynamicsPlugin; Hydro applies -M_A nu_dot and D(nu) nu, enable_coriolis false) --
   added_mass_x:       {value: -4.876161,   unit: kg,    source: "model.sdf xDotU"}

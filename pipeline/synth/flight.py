@@ -32,7 +32,7 @@ vehicle pushed up to it loses buoyancy as its hull emerges (see `_closed_loop_de
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple, Sequence
 
 import numpy as np
@@ -61,12 +61,13 @@ controller saw them (heading in [0, 2π))."""
 SLOW_COLUMNS: tuple[str, ...] = (
     "depth", "speed", "north", "east", "elevator", "elevator_actual", "rudder", "propeller_rate",
     "mass_position", "pitch_cmd", "depth_cmd", "elevator_cmd", "mass_position_cmd", "vertical_mode",
-    "speed_cmd", "heading_cmd", "z", "u", "w", "q", "theta", "contact_force",
+    "speed_cmd", "heading_cmd", "z", "u", "w", "q", "theta", "contact_force", "buoyancy_volume",
 )
 """Rows of `FlightRecord.slow`: measured depth [m] and speed [m/s]; north, east [m] from the start;
 servo-reported (logged) elevator, the actual elevator, rudder [rad]; propeller rate [rad/s]; battery
 position [m]; commands (pitch [rad], depth [m], elevator [rad], battery [m], mode code, speed [m/s],
-heading [rad]); true z [m], u, w [m/s], q [rad/s], θ [rad]; seafloor normal force [N]."""
+heading [rad]); true z [m], u, w [m/s], q [rad/s], θ [rad]; seafloor normal force [N]; the buoyancy
+engine's volume relative to its neutral setting [m³]."""
 
 STATUS_OK, STATUS_NOT_FINITE, STATUS_PITCH_LIMIT = 0, 1, 2
 MAX_STEP_S = 0.1
@@ -271,6 +272,9 @@ class PlanSettings:
         Time between speed changes [s].
     heading_interval_range_s : tuple of float
         Time between heading changes [s].
+    buoyancy_sweep_cc : tuple of float
+        Buoyancy-engine settings of a commissioning buoyancy sweep, relative to neutral [cc, positive =
+        vehicle light] (`draw_flight_plan`).
     """
 
     depth_min_range: tuple[float, float]
@@ -279,6 +283,7 @@ class PlanSettings:
     speed_quantum: float
     speed_interval_range_s: tuple[float, float]
     heading_interval_range_s: tuple[float, float]
+    buoyancy_sweep_cc: tuple[float, ...]
 
 
 @dataclass(frozen=True)
@@ -296,6 +301,9 @@ class FlightPlan:
         the first change is at 0.
     heading_change_s, heading_values : ndarray
         The same for the heading command [rad].
+    buoyancy_change_s, buoyancy_values : ndarray
+        The same for the buoyancy engine's volume relative to its neutral setting [m³, positive = vehicle
+        light]; by default it stays at neutral.
     """
 
     duration_s: float
@@ -305,6 +313,13 @@ class FlightPlan:
     speed_values: np.ndarray
     heading_change_s: np.ndarray
     heading_values: np.ndarray
+    buoyancy_change_s: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    buoyancy_values: np.ndarray = field(default_factory=lambda: np.zeros(1))
+
+    @property
+    def engine_at_neutral(self) -> bool:
+        """True when the plan never moves the buoyancy engine off neutral."""
+        return not np.any(np.asarray(self.buoyancy_values) != 0.0)
 
 
 def _change_times(duration_s: float, interval_range_s: tuple[float, float], rng: np.random.Generator) -> np.ndarray:
@@ -318,12 +333,17 @@ def _change_times(duration_s: float, interval_range_s: tuple[float, float], rng:
 
 
 def draw_flight_plan(duration_s: float, settings: PlanSettings, rng: np.random.Generator, *,
-                     speed_sweep: bool = False) -> FlightPlan:
+                     speed_sweep: bool = False, buoyancy_sweep: bool = False) -> FlightPlan:
     """Draw an envelope and speed and heading schedules for a mission of ``duration_s`` [s].
 
     With ``speed_sweep`` the speed schedule is a commissioning one: every level of ``speed_range`` (in
     ``speed_quantum`` steps) for an equal share of the mission, in an order drawn, so that a structure
-    identified from the log has seen the whole speed envelope the vehicle's deployments fly."""
+    identified from the log has seen the whole speed envelope the vehicle's deployments fly. With
+    ``buoyancy_sweep`` the buoyancy engine, else held at neutral, takes every setting of
+    ``buoyancy_sweep_cc`` for an equal share, in an order drawn: the fins and the hull then carry a known
+    net weight, and the heave the log records is no longer only what the controller's pitch makes (the
+    w-dependent terms and the engine's own place in the hull are otherwise seen only through it). The
+    buoyancy sweep draws after everything else, so that the rest of the plan is the one drawn without it."""
     low, high = settings.speed_range
     quantum = settings.speed_quantum
     steps = np.arange(math.ceil(low / quantum - 1e-9), math.floor(high / quantum + 1e-9) + 1)
@@ -342,15 +362,17 @@ def draw_flight_plan(duration_s: float, settings: PlanSettings, rng: np.random.G
             picks.append((picks[-1] + step) % levels.shape[0])
         speeds = levels[picks]
     heading_times = _change_times(duration_s, settings.heading_interval_range_s, rng)
-    return FlightPlan(
-        duration_s=float(duration_s),
-        depth_min=float(rng.uniform(*settings.depth_min_range)),
-        depth_max=float(rng.uniform(*settings.depth_max_range)),
-        speed_change_s=speed_times,
-        speed_values=speeds,
-        heading_change_s=heading_times,
-        heading_values=rng.uniform(0.0, _TWO_PI, size=heading_times.shape[0]),
-    )
+    depth_min = float(rng.uniform(*settings.depth_min_range))
+    depth_max = float(rng.uniform(*settings.depth_max_range))
+    headings = rng.uniform(0.0, _TWO_PI, size=heading_times.shape[0])
+    engine = {}
+    if buoyancy_sweep:
+        settings_cc = np.asarray(settings.buoyancy_sweep_cc, dtype=np.float64)
+        engine = {"buoyancy_change_s": np.arange(settings_cc.shape[0]) * (duration_s / settings_cc.shape[0]),
+                  "buoyancy_values": rng.permutation(settings_cc) * 1e-6}
+    return FlightPlan(duration_s=float(duration_s), depth_min=depth_min, depth_max=depth_max,
+                      speed_change_s=speed_times, speed_values=speeds, heading_change_s=heading_times,
+                      heading_values=headings, **engine)
 
 
 @dataclass(frozen=True)
@@ -463,7 +485,7 @@ def _closed_loop_derivative(vc, ct, x, delta_e, delta_r, thrust, torque, x_g, we
     """
     if x[8] < ct.hull_radius:
         buoyancy *= max(0.0, (x[8] + ct.hull_radius) / (2.0 * ct.hull_radius))
-    # this plant holds its buoyancy engine at neutral: the engine adds no buoyancy of its own
+    # this plant holds its buoyancy engine at neutral (`fly`): the engine adds no buoyancy of its own
     state_derivative_into(vc, x, delta_e, delta_r, thrust, torque, x_g, weight, buoyancy, 0.0, damping_scale,
                           elevator_lift, inverse_mass, out)
     ext = (0.0, 0.0, 0.0, 0.0, moment, 0.0)
@@ -756,7 +778,7 @@ def _fly_kernel(vc, gains, noise, ct, elevator_terms, physical, depth_min, depth
             _store(slow_out, k // slow_every, (
                 depth_m, speed_m, x[6], x[7], servo_e, elevator_actual, servo_r, prop_speed / vc.speed_per_prop_rate,
                 mass, pitch_cmd, depth_cmd, elevator_cmd, mass_cmd, g.descend_mode if descending else g.ascend_mode,
-                speed_cmd, heading_cmd, x[8], x[0], x[2], x[4], x[10], contact))
+                speed_cmd, heading_cmd, x[8], x[0], x[2], x[4], x[10], contact, 0.0))
 
         # The buoyancy engine stays at neutral; the depth term is taken at the step's start, as in `simulate`.
         weight, buoyancy = weight_and_buoyancy(vc, buoyancy_offset, 0.0, x[8])
@@ -799,9 +821,13 @@ def fly(vehicle: VehicleConfig | VehicleCoefficients, plan: FlightPlan, extensio
     Raises
     ------
     SimulationError
-        If the flight leaves the model's domain (non-finite state or pitch beyond the guard).
+        If the flight leaves the model's domain (non-finite state or pitch beyond the guard), or if the
+        plan moves the buoyancy engine (this plant holds it at neutral).
     """
     vc = vehicle.coefficients if isinstance(vehicle, VehicleConfig) else vehicle
+    if not plan.engine_at_neutral:
+        raise SimulationError("synth flight", "this plant holds its buoyancy engine at neutral; a buoyancy sweep "
+                                              "is flown by the second plant (pipeline.synth.second_plant)")
     dt = settings.step_s
     if settings.gains.elevator_quantum >= vc.elevator_rate * dt:
         raise SimulationError("synth settings", "elevator_quantum must be below one step of elevator servo travel")

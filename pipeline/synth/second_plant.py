@@ -82,7 +82,7 @@ STATE_ORDER: tuple[str, ...] = ("u", "v", "w", "p", "q", "r", "north", "east", "
 _EXPECTED_SLOW = (
     "depth", "speed", "north", "east", "elevator", "elevator_actual", "rudder", "propeller_rate",
     "mass_position", "pitch_cmd", "depth_cmd", "elevator_cmd", "mass_position_cmd", "vertical_mode",
-    "speed_cmd", "heading_cmd", "z", "u", "w", "q", "theta", "contact_force",
+    "speed_cmd", "heading_cmd", "z", "u", "w", "q", "theta", "contact_force", "buoyancy_volume",
 )
 if SLOW_COLUMNS != _EXPECTED_SLOW or FAST_COLUMNS != ("pitch", "roll", "heading"):
     raise ImportError("pipeline.synth.flight's FlightRecord columns changed; update _fly_kernel's rows")
@@ -120,6 +120,7 @@ class PlantCoefficients(NamedTuple):
     hull_volume: float
     engine_x: float
     engine_neutral_volume: float
+    engine_rate: float
     added_mass_x: float
     added_mass_y: float
     added_mass_z: float
@@ -160,7 +161,8 @@ COEFFICIENT_UNITS: dict[str, str] = {
     "pycnocline_thickness": "m", "salinity": "1e-3", "hull_mass": "kg", "hull_x_g": "m", "z_g": "m", "hull_inertia_xx": "kg*m2",
     "hull_inertia_yy": "kg*m2", "hull_inertia_zz": "kg*m2", "battery_mass": "kg", "battery_x": "m",
     "battery_inertia_xx": "kg*m2", "battery_inertia_yy": "kg*m2", "battery_inertia_zz": "kg*m2",
-    "hull_volume": "m3", "engine_x": "m", "engine_neutral_volume": "m3", "added_mass_x": "kg",
+    "hull_volume": "m3", "engine_x": "m", "engine_neutral_volume": "m3", "engine_rate": "m3/s",
+    "added_mass_x": "kg",
     "added_mass_y": "kg", "added_mass_z": "kg", "added_mass_roll": "kg*m2", "added_mass_pitch": "kg*m2",
     "added_mass_yaw": "kg*m2", "damping_x": "kg/m", "damping_y": "kg/m", "damping_z": "kg/m",
     "damping_roll": "kg*m2", "damping_pitch": "kg*m2", "damping_yaw": "kg*m2", "fin_lift_slope": "1/rad",
@@ -564,14 +566,16 @@ def body_to_earth(phi: float, theta: float, psi: float) -> np.ndarray:
 
 @kernel
 def plant_derivative(pc: PlantCoefficients, water: WaterColumn, x: np.ndarray, time_s: float, elevator: float,
-                     rudder: float, propeller_rate: float, x_g: float, inertia: tuple[float, float, float],
-                     inverse_mass: np.ndarray, buoyancy_offset: float, pitch_damping_scale: float,
+                     rudder: float, propeller_rate: float, engine_volume: float, x_g: float,
+                     inertia: tuple[float, float, float], inverse_mass: np.ndarray, buoyancy_offset: float,
+                     pitch_damping_scale: float,
                      lift_slope_scale: float, elevator_lift_factor: float, pitch_moment: float,
                      out: np.ndarray) -> None:
     """ẋ of the second plant into ``out`` (the module's equation of motion and the zyx kinematics).
 
     ``inverse_mass`` is the inverse of `mass_matrix` at ``x_g`` and ``inertia``; ``elevator`` and
-    ``rudder`` are the fins' angles in the water [rad]; ``buoyancy_offset`` [kg] adds g·Δm at the origin;
+    ``rudder`` are the fins' angles in the water [rad]; ``engine_volume`` [m³] is the buoyancy engine's
+    displacement, acting at ``engine_x``; ``buoyancy_offset`` [kg] adds g·Δm at the origin;
     ``elevator_lift_factor`` [-] scales the horizontal fins' lift (`fin_forces`) and ``pitch_moment``
     [N·m, positive nose up] is an external moment (the ``elevator_loss`` and ``collision`` faults).
     """
@@ -587,7 +591,7 @@ def plant_derivative(pc: PlantCoefficients, water: WaterColumn, x: np.ndarray, t
     density = sea_water_density(pc, depth)
     mass = pc.hull_mass + pc.battery_mass
     hs = restoring_forces(mass * pc.g, density * pc.g * pc.hull_volume + pc.g * buoyancy_offset,
-                          density * pc.g * pc.engine_neutral_volume, x_g, pc.z_g, pc.engine_x,
+                          density * pc.g * engine_volume, x_g, pc.z_g, pc.engine_x,
                           (rot[2, 0], rot[2, 1], rot[2, 2]))
     rb = rigid_body_coriolis(mass, x_g, pc.z_g, inertia, u, v, w, p, q, r)
     dp = hull_damping(pc, pitch_damping_scale, ur, vr, wr, p, q, r)
@@ -662,7 +666,7 @@ def delayed_servo(delay_line: np.ndarray, k: int, lag_steps: float) -> float:
 
 @kernel
 def _fly_kernel(pc, gains, noise, water, effect, depth_min, depth_max, speed_step, speed_values, heading_step,
-                heading_values, fault_kind, fault_start, fault_end, fault_value, x0, battery0, n_steps, dt,
+                heading_values, engine_step, engine_values, fault_kind, fault_start, fault_end, fault_value, x0, battery0, n_steps, dt,
                 fast_every, slow_every, pitch_guard, seed, fast_out, slow_out, acting_first, acting_last):
     """The closed-loop flight of the second plant; fills the FlightRecord streams.
 
@@ -671,8 +675,9 @@ def _fly_kernel(pc, gains, noise, water, effect, depth_min, depth_max, speed_ste
     steps, values) are scheduled by the synthesiser's `_faults_in_step` and act in this plant's terms: a
     lost elevator scales the horizontal fins' lift, a jammed linkage is driven at the servo's rate limit to
     the jam angle and stays there (its encoder reports it), a collision is an external pitch moment, a stuck
-    battery drive does not move; no seafloor (`fly_second_plant` refuses bottoming). Fills, per fault, the
-    first and last step it acted. Returns (status, step reached).
+    battery drive does not move; no seafloor (`fly_second_plant` refuses bottoming). The buoyancy engine
+    pumps at ``engine_rate`` towards the plan's setting (``engine_values``, relative to neutral). Fills, per
+    fault, the first and last step it acted. Returns (status, step reached).
     """
     np.random.seed(seed)
     g = gains
@@ -690,7 +695,8 @@ def _fly_kernel(pc, gains, noise, water, effect, depth_min, depth_max, speed_ste
     trim = battery = battery_cmd = battery0
     propeller = speed_values[0] / pc.speed_per_prop_rate
     speed_cmd, heading_cmd = speed_values[0], heading_values[0]
-    next_speed, next_heading = 1, 1
+    next_speed, next_heading, next_engine = 1, 1, 1
+    engine_cmd = engine = engine_values[0]
     last_battery = math.nan
     x_g = 0.0
     inertia = (0.0, 0.0, 0.0)
@@ -723,6 +729,10 @@ def _fly_kernel(pc, gains, noise, water, effect, depth_min, depth_max, speed_ste
         while next_heading < heading_step.shape[0] and heading_step[next_heading] <= k:
             heading_cmd = heading_values[next_heading]
             next_heading += 1
+        while next_engine < engine_step.shape[0] and engine_step[next_engine] <= k:
+            engine_cmd = engine_values[next_engine]
+            next_engine += 1
+        engine += min(max(engine_cmd - engine, -pc.engine_rate * dt), pc.engine_rate * dt)
 
         # --- controller (as pipeline.synth.flight): yo-yo → depth loop → pitch PID → elevator command
         if descending and depth_m >= depth_max - g.flip_margin:
@@ -781,7 +791,7 @@ def _fly_kernel(pc, gains, noise, water, effect, depth_min, depth_max, speed_ste
         if k % slow_every == 0:
             row = (depth_m, speed_m, x[6], x[7], reported_e, fin_e, servo_r, propeller, battery, pitch_cmd,
                    depth_cmd, elevator_cmd, battery_cmd, g.descend_mode if descending else g.ascend_mode,
-                   speed_cmd, heading_cmd, x[8], x[0], x[2], x[4], x[10], 0.0)
+                   speed_cmd, heading_cmd, x[8], x[0], x[2], x[4], x[10], 0.0, engine)
             i = k // slow_every
             for j in range(len(row)):
                 slow_out[j, i] = row[j]
@@ -791,7 +801,8 @@ def _fly_kernel(pc, gains, noise, water, effect, depth_min, depth_max, speed_ste
             weight_s = 0.0 if s == 0 else (0.5 * dt if s < 3 else dt)
             for j in range(12):
                 stage[j] = x[j] + weight_s * slopes[s - 1, j] if s > 0 else x[j]
-            plant_derivative(pc, water, stage, t + weight_s, fin_e, servo_r, propeller, x_g, inertia, inverse_mass,
+            plant_derivative(pc, water, stage, t + weight_s, fin_e, servo_r, propeller,
+                             pc.engine_neutral_volume + engine, x_g, inertia, inverse_mass,
                              buoyancy_offset, damping_scale, lift_scale, lift_factor, moment, slopes[s])
         finite = True
         for j in range(12):
@@ -876,6 +887,7 @@ def fly_second_plant(plant: PlantConfig, plan: FlightPlan, water: WaterColumn, e
         plant.coefficients, settings.gains, settings.noise, water, effect_terms(effect), float(plan.depth_min),
         float(plan.depth_max), _steps(plan.speed_change_s, dt), np.asarray(plan.speed_values, dtype=np.float64),
         _steps(plan.heading_change_s, dt), np.asarray(plan.heading_values, dtype=np.float64),
+        _steps(plan.buoyancy_change_s, dt), np.asarray(plan.buoyancy_values, dtype=np.float64),
         np.array([f.code for f in faults], dtype=np.int64), _steps([f.start_s for f in faults], dt),
         _steps([f.end_s for f in faults], dt), np.array([f.value for f in faults], dtype=np.float64), x0,
         float(settings.initial_mass_position), n_steps, float(dt), fast_every, slow_every,

@@ -60,7 +60,7 @@ def synthesise_plant_mission(plant: PlantConfig, out_dir: str | Path, rng: np.ra
                              faults: Sequence[FaultRequest] = (), name: str = "yoyo",
                              deployment: str | None = None,
                              provenance: Mapping[str, Any] | None = None,
-                             speed_sweep: bool = False) -> SynthesisedMission:
+                             speed_sweep: bool = False, buoyancy_sweep: bool = False) -> SynthesisedMission:
     """Fly, log and write one second-plant mission into the archive at ``out_dir``.
 
     Parameters
@@ -85,6 +85,9 @@ def synthesise_plant_mission(plant: PlantConfig, out_dir: str | Path, rng: np.ra
     speed_sweep : bool
         Fly a commissioning speed schedule: every speed level for an equal share of the mission
         (`pipeline.synth.flight.draw_flight_plan`).
+    buoyancy_sweep : bool
+        Fly a commissioning buoyancy sweep: every setting of ``settings.plan.buoyancy_sweep_cc`` for an
+        equal share of the mission, the engine pumping at the plant's ``engine_rate``; logged, as on a vehicle.
 
     Raises
     ------
@@ -94,7 +97,7 @@ def synthesise_plant_mission(plant: PlantConfig, out_dir: str | Path, rng: np.ra
     root = Path(out_dir)
     seed = int(rng.integers(0, 2**63))
     local = np.random.default_rng(seed)
-    plan = draw_flight_plan(duration_s, settings.plan, local, speed_sweep=speed_sweep)
+    plan = draw_flight_plan(duration_s, settings.plan, local, speed_sweep=speed_sweep, buoyancy_sweep=buoyancy_sweep)
     effect = draw_hidden_effects(hidden_effects, settings.effect_priors, local)
     water = draw_water_column(plant.disturbances, local)
     flown = schedule_faults(faults, duration_s, plan.depth_max, settings.faults, local)  # no draw without faults
@@ -127,7 +130,9 @@ def synthesise_plant_mission(plant: PlantConfig, out_dir: str | Path, rng: np.ra
                  "speed_commands": [[start_s + t, v] for t, v in
                                     zip(plan.speed_change_s.tolist(), plan.speed_values.tolist())],
                  "heading_commands_rad": [[start_s + t, v] for t, v in
-                                          zip(plan.heading_change_s.tolist(), plan.heading_values.tolist())]},
+                                          zip(plan.heading_change_s.tolist(), plan.heading_values.tolist())],
+                 "buoyancy_commands_cc_from_neutral": [[start_s + t, round(1e6 * v, 9)] for t, v in
+                                          zip(plan.buoyancy_change_s.tolist(), plan.buoyancy_values.tolist())]},
         "log_defects": {"gaps_s": [[start_s + a, start_s + b] for a, b in log.gaps_s],
                         "bad_timestamps": log.bad_timestamps},
         "buoyancy_neutral_cc": settings.logging.buoyancy_neutral_cc,

@@ -61,7 +61,7 @@ class LogSettings:
     earth_radius : float
         Radius of the spherical Earth used for the position [m].
     buoyancy_neutral_cc : float
-        Logged buoyancy engine position, which stays at neutral [cc].
+        Logged buoyancy engine position at neutral [cc].
     """
 
     rates_hz: Mapping[str, float]
@@ -141,8 +141,8 @@ def _longitude(record: FlightRecord, rows: np.ndarray, settings: LogSettings) ->
 
 
 def _buoyancy(record: FlightRecord, rows: np.ndarray, settings: LogSettings) -> np.ndarray:
-    """The buoyancy engine stays at its neutral position [cc]."""
-    return np.full(rows.shape, settings.buoyancy_neutral_cc)
+    """The buoyancy engine's position [cc]: its neutral position plus the volume it displaces beyond it."""
+    return settings.buoyancy_neutral_cc + 1e6 * record.slow_column("buoyancy_volume")[rows]
 
 
 def _mode(record: FlightRecord, rows: np.ndarray, settings: LogSettings) -> np.ndarray:

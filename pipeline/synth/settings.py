@@ -103,11 +103,16 @@ def _plan_settings(data: Any, source: Path) -> PlanSettings:
     data = require_mapping(data, "plan", source)
     ranges = ("depth_min_range", "depth_max_range", "speed_range", "speed_interval_range_s",
               "heading_interval_range_s")
-    unknown = sorted(set(data) - set(ranges) - {"speed_quantum"})
+    unknown = sorted(set(data) - set(ranges) - {"speed_quantum", "buoyancy_sweep_cc"})
     if unknown:
         raise ConfigError(source, f"plan: unknown key(s) {unknown}")
+    sweep = data.get("buoyancy_sweep_cc")
+    if (not isinstance(sweep, list) or len(sweep) < 2
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in sweep)):
+        raise ConfigError(source, "plan.buoyancy_sweep_cc must be a list of at least two finite numbers [cc]")
     return PlanSettings(speed_quantum=read_numbers({"speed_quantum": data.get("speed_quantum")}, ("speed_quantum",),
                                                    "plan", source)["speed_quantum"],
+                        buoyancy_sweep_cc=tuple(float(v) for v in sweep),
                         **{name: read_range(data.get(name), f"plan.{name}", source) for name in ranges})
 
 

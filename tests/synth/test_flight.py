@@ -232,3 +232,22 @@ def test_a_commissioning_plan_flies_every_speed_level_for_an_equal_share(setting
         assert np.allclose(np.diff(np.append(plan.speed_change_s, 7200.0)), 7200.0 / levels.size)
         orders.add(tuple(plan.speed_values.tolist()))
     assert len(orders) > 1
+
+
+@pytest.mark.parametrize("seed", [4, 5, 6])
+def test_a_buoyancy_sweep_flies_every_setting_and_leaves_the_rest_of_the_plan_as_drawn(settings, seed):
+    """``buoyancy_sweep``: each setting of ``plan.buoyancy_sweep_cc`` once [m³ from neutral], for an equal share,
+    in an order drawn after everything else: the speed, heading and envelope are those drawn without it."""
+    plain = draw_flight_plan(7200.0, settings.plan, np.random.default_rng(seed))
+    swept = draw_flight_plan(7200.0, settings.plan, np.random.default_rng(seed), buoyancy_sweep=True)
+    for name in ("depth_min", "depth_max", "speed_change_s", "speed_values", "heading_change_s", "heading_values"):
+        assert np.array_equal(getattr(plain, name), getattr(swept, name)), name
+    assert plain.engine_at_neutral and not swept.engine_at_neutral
+    assert np.allclose(sorted(swept.buoyancy_values), np.array(sorted(settings.plan.buoyancy_sweep_cc)) * 1e-6)
+    assert np.allclose(np.diff(np.append(swept.buoyancy_change_s, 7200.0)), 7200.0 / len(settings.plan.buoyancy_sweep_cc))
+
+
+def test_the_first_plant_refuses_a_plan_that_moves_the_buoyancy_engine(flight, settings):
+    plan = draw_flight_plan(600.0, settings.plan, np.random.default_rng(3), buoyancy_sweep=True)
+    with pytest.raises(SimulationError, match="holds its buoyancy engine at neutral"):
+        flight(plan)

@@ -55,8 +55,11 @@ def neutral_battery(pc: PlantCoefficients) -> float:
 
 def open_loop(pc: PlantCoefficients, x0: np.ndarray, *, elevator: float, propeller_rate: float, battery: float,
               duration_s: float, water=None, dt: float = 0.1, cg_x_offset: float = 0.0, buoyancy_offset: float = 0.0,
-              pitch_damping_scale: float = 1.0, lift_slope_scale: float = 1.0) -> np.ndarray:
-    """RK4 of `plant_derivative` with constant inputs; the states at every step (n+1, 12)."""
+              pitch_damping_scale: float = 1.0, lift_slope_scale: float = 1.0,
+              engine_volume: float | None = None) -> np.ndarray:
+    """RK4 of `plant_derivative` with constant inputs (the engine at neutral unless ``engine_volume`` [m³] is
+    given); the states at every step (n+1, 12)."""
+    engine_volume = pc.engine_neutral_volume if engine_volume is None else engine_volume
     water = water if water is not None else still_water(PLANT.disturbances)
     x_g = center_of_gravity(pc, battery, cg_x_offset)
     inertia = inertia_about_origin(pc, battery)
@@ -70,7 +73,8 @@ def open_loop(pc: PlantCoefficients, x0: np.ndarray, *, elevator: float, propell
         t = i * dt
         for s, (c, base) in enumerate(((0.0, None), (0.5, 0), (0.5, 1), (1.0, 2))):
             stage = x if base is None else x + c * dt * k[base]
-            plant_derivative(pc, water, stage, t + c * dt, elevator, 0.0, propeller_rate, x_g, inertia, inverse,
+            plant_derivative(pc, water, stage, t + c * dt, elevator, 0.0, propeller_rate, engine_volume, x_g, inertia,
+                             inverse,
                              buoyancy_offset, pitch_damping_scale, lift_slope_scale, 1.0, 0.0, k[s])
         x = x + dt / 6.0 * (k[0] + 2 * k[1] + 2 * k[2] + k[3])
         out[i + 1] = x
@@ -131,11 +135,33 @@ def test_no_munk_moment_and_no_hull_lift():
         x = cruise_state(pc, u)
         x[2] = w
         out = np.empty(12)
-        plant_derivative(pc, still_water(PLANT.disturbances), x, 0.0, 0.0, 0.0, 0.0, x_g, inertia,
-                         np.linalg.inv(matrix), 0.0, 1.0, 1.0, 1.0, 0.0, out)
+        plant_derivative(pc, still_water(PLANT.disturbances), x, 0.0, 0.0, 0.0, 0.0, pc.engine_neutral_volume, x_g,
+                         inertia, np.linalg.inv(matrix), 0.0, 1.0, 1.0, 1.0, 0.0, out)
         tau = matrix @ out[:6]
         assert abs(tau[4]) < 1e-9 * abs(pc.damping_z), f"pitch moment {tau[4]} N m at u {u}, w {w}"
         assert tau[2] == pytest.approx(pc.damping_z * w * abs(w), rel=1e-9, abs=1e-9)
+
+
+
+def test_the_buoyancy_engine_lifts_at_its_own_x():
+    """At rest and level, a volume ΔV beyond the engine's neutral one adds ρ g ΔV upward at x_e: heave force
+    −ρ g ΔV and pitch moment ρ g ΔV x_e (an engine aft of the origin, x_e < 0, lifts the tail: nose down)."""
+    pc = uniform_density(PLANT.coefficients)
+    battery = neutral_battery(pc)
+    x_g, inertia = center_of_gravity(pc, battery, 0.0), inertia_about_origin(pc, battery)
+    matrix = mass_matrix(pc, x_g, inertia)
+    density = sea_water_density(pc, pc.pycnocline_depth)
+    extra = float(np.random.default_rng(SEED + 11).uniform(-2e-4, 2e-4))
+    taus = []
+    for volume in (pc.engine_neutral_volume, pc.engine_neutral_volume + extra):
+        out = np.empty(12)
+        plant_derivative(pc, still_water(PLANT.disturbances), cruise_state(pc, 0.0), 0.0, 0.0, 0.0, 0.0, volume, x_g,
+                         inertia, np.linalg.inv(matrix), 0.0, 1.0, 1.0, 1.0, 0.0, out)
+        taus.append(matrix @ out[:6])
+    change = taus[1] - taus[0]
+    assert change[2] == pytest.approx(-density * pc.g * extra, rel=1e-9)
+    assert change[4] == pytest.approx(density * pc.g * extra * pc.engine_x, rel=1e-9)
+    assert np.allclose(change[[0, 1, 3, 5]], 0.0, atol=1e-9)
 
 
 def test_mass_matrix_is_symmetric_positive_definite_and_follows_the_battery():
@@ -229,7 +255,8 @@ def test_physical_effects_act_in_the_plants_terms():
 
     def pitch_moment(plant, state, elevator, damping, lift):
         out = np.empty(12)
-        plant_derivative(plant, still_water(PLANT.disturbances), state, 0.0, elevator, 0.0, 0.0, x_g, inertia,
+        plant_derivative(plant, still_water(PLANT.disturbances), state, 0.0, elevator, 0.0, 0.0,
+                         plant.engine_neutral_volume, x_g, inertia,
                          np.linalg.inv(matrix), 0.0, damping, lift, 1.0, 0.0, out)
         return (matrix @ out[:6])[4]
 
@@ -365,6 +392,43 @@ def test_the_synth_command_flies_a_plant_mission(tmp_path):
     assert "plant" not in second
     for truth in (first, second):
         assert len(build_tables(read_log(tmp_path / "archive" / truth["log"])).state) > 2000
+
+
+
+def test_a_buoyancy_sweep_is_flown_and_logged(tmp_path):
+    """A commissioning buoyancy sweep: the engine pumps to each setting at the plant's rate, the log records it
+    as the vehicle does (cc), and the ingestion reads it back as the control table's volume."""
+    from pipeline.synth.second_plant_mission import synthesise_plant_mission
+
+    mission = synthesise_plant_mission(PLANT, tmp_path, np.random.default_rng(SEED + 12), start_s=1.7e9,
+                                       duration_s=3600.0, settings=SETTINGS, buoyancy_sweep=True)
+    truth = json.loads(mission.truth_path.read_text())
+    commands = np.array(truth["plan"]["buoyancy_commands_cc_from_neutral"])
+    assert sorted(commands[:, 1].tolist()) == sorted(SETTINGS.plan.buoyancy_sweep_cc)
+    control = build_tables(read_log(mission.log_path)).control
+    time, volume = control["time"].to_numpy(), control["buoyancy_volume"].to_numpy()
+    settle = 2e-6 * max(abs(v) for v in SETTINGS.plan.buoyancy_sweep_cc) / PLANT.coefficients.engine_rate
+    for (start, setting), end in zip(commands, np.append(commands[1:, 0], truth["end_s"])):
+        plateau = (time >= start + settle) & (time < end - 5.0) & np.isfinite(volume)  # the log is at 0.5 Hz
+        assert plateau.sum() > 100
+        assert np.allclose(volume[plateau], (truth["buoyancy_neutral_cc"] + setting) * 1e-6, atol=1e-7)
+
+
+def test_the_flight_carries_the_engines_net_weight():
+    """In still water, flown with the engine at its heaviest setting the vehicle holds its yo-yo at a larger
+    mean heave velocity (a nose-up angle of attack, w > 0 down) than at its lightest: the hull's cross-flow
+    drag and the fins carry the 2ρgΔV between them."""
+    sweep = SETTINGS.plan.buoyancy_sweep_cc
+    plan = draw_flight_plan(3600.0, SETTINGS.plan, np.random.default_rng(SEED + 13), buoyancy_sweep=True)
+    record = fly_second_plant(PLANT, plan, still_water(PLANT.disturbances), ModelExtensions(), SETTINGS.flight,
+                              (SEED + 13) % 2**32)
+    time, w = record.slow_time, record.slow_column("w")
+    settle = 2e-6 * max(abs(v) for v in sweep) / PLANT.coefficients.engine_rate
+    mean_w = {}
+    for start, end, setting in zip(plan.buoyancy_change_s, np.append(plan.buoyancy_change_s[1:], 3600.0),
+                                   plan.buoyancy_values):
+        mean_w[setting] = float(np.mean(w[(time >= start + settle) & (time < end)]))
+    assert mean_w[min(mean_w)] > mean_w[max(mean_w)] + 0.005, mean_w
 
 
 # --- faults, in the plant's own terms ------------------------------------------------------------------------
