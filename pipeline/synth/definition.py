@@ -53,6 +53,23 @@ def _parse_time(text: Any, where: str, source: Path) -> float:
         raise ConfigError(source, f"{where}: {text!r} is not an ISO-8601 time") from None
 
 
+COMMISSIONING_SWEEPS = ("speed", "buoyancy")
+"""What a mission entry's ``commissioning`` list may hold (`pipeline.synth.mission.MissionSpec`)."""
+
+
+def _commissioning(entry: dict[str, Any], where: str, source: Path) -> frozenset[str]:
+    """A mission's ``commissioning`` sweeps: a list of `COMMISSIONING_SWEEPS`; ``buoyancy`` only with a ``plant``
+    (the vehicle model's own flight holds the engine at neutral)."""
+    sweeps = entry.get("commissioning") or []
+    if not isinstance(sweeps, list) or not all(s in COMMISSIONING_SWEEPS for s in sweeps):
+        raise ConfigError(source, f"{where}.commissioning: expected a list of {list(COMMISSIONING_SWEEPS)}, "
+                                  f"got {sweeps!r}")
+    if "buoyancy" in sweeps and entry.get("plant") is None:
+        raise ConfigError(source, f"{where}.commissioning: a buoyancy sweep needs a plant (the vehicle model's own "
+                                  "flight holds its engine at neutral)")
+    return frozenset(sweeps)
+
+
 def _effects_request(data: Any, where: str, source: Path) -> EffectsRequest:
     """``draw`` (every effect by its prior), ``none``, or a mapping of effect → value or ``draw``."""
     if data in (None, "none"):
@@ -134,7 +151,7 @@ def load_archive_definition(path: str | Path) -> ArchiveDefinition:
             clock += duration * 3600.0 + gap
         folder = deployment_folder(planned[0][0], planned[-1][0] + planned[-1][1])
         for start, duration, entry, mwhere in planned:
-            unknown = sorted(set(entry) - {"duration_h", "name", "hidden_effects", "faults", "plant"})
+            unknown = sorted(set(entry) - {"duration_h", "name", "hidden_effects", "faults", "plant", "commissioning"})
             if unknown:
                 raise ConfigError(source, f"{mwhere}: unknown key(s) {unknown}")
             faults = entry.get("faults") or []
@@ -146,6 +163,7 @@ def load_archive_definition(path: str | Path) -> ArchiveDefinition:
                 faults=tuple(_fault_request(f, f"{mwhere}.faults[{i}]", source) for i, f in enumerate(faults)),
                 name=str(entry.get("name", "yoyo")), deployment=folder,
                 plant=None if entry.get("plant") is None else _named_file(source, entry["plant"]),
+                commissioning=_commissioning(entry, mwhere, source),
                 provenance=MappingProxyType({"definition": str(source), "archive": str(data.get("name", "")),
                                              "archive_seed": data["seed"], "mission_index": len(missions)})))
     names = [log_path("", m.vehicle.name, m.start_s, m.end_s, m.deployment) for m in missions]

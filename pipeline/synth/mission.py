@@ -73,6 +73,9 @@ class MissionSpec:
     plant : Path or None
         A second-plant file (``configs/plants/``): the mission is flown by `pipeline.synth.second_plant`
         instead of the vehicle model; its faults act in that plant's terms (no bottoming).
+    commissioning : frozenset of str
+        Commissioning schedules the plan flies (`pipeline.synth.flight.draw_flight_plan`): ``speed`` (every
+        speed level for an equal share), ``buoyancy`` (every buoyancy-engine setting; a second plant only).
     """
 
     vehicle: VehicleConfig
@@ -85,6 +88,7 @@ class MissionSpec:
     deployment: str | None = None
     provenance: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     plant: Path | None = None
+    commissioning: frozenset[str] = frozenset()
 
     @property
     def end_s(self) -> float:
@@ -263,7 +267,8 @@ def synthesise_mission(spec: MissionSpec, out_dir: str | Path, rng: np.random.Ge
     seed = int(rng.integers(0, 2**63))
     local = np.random.default_rng(seed)
     settings = spec.settings
-    plan = draw_flight_plan(spec.duration_s, settings.plan, local)
+    plan = draw_flight_plan(spec.duration_s, settings.plan, local, speed_sweep="speed" in spec.commissioning,
+                            buoyancy_sweep="buoyancy" in spec.commissioning)
     extensions = draw_hidden_effects(spec.hidden_effects, settings.effect_priors, local)
     faults = schedule_faults(spec.faults, spec.duration_s, plan.depth_max, settings.faults, local)
     noise_seed = int(local.integers(0, 2**32))
@@ -300,5 +305,6 @@ def _synthesise_on_second_plant(spec: MissionSpec, out_dir: str | Path,
                                       f"as {spec.vehicle.name!r}")
     return synthesise_plant_mission(plant, out_dir, rng, start_s=spec.start_s, duration_s=spec.duration_s,
                                     settings=spec.settings, hidden_effects=spec.hidden_effects, faults=spec.faults,
-                                    name=spec.name,
-                                    deployment=spec.deployment, provenance=spec.provenance)
+                                    name=spec.name, deployment=spec.deployment, provenance=spec.provenance,
+                                    speed_sweep="speed" in spec.commissioning,
+                                    buoyancy_sweep="buoyancy" in spec.commissioning)

@@ -257,6 +257,8 @@ def test_archive_rewrites_its_catalogue_and_a_mission_keeps_other_rows(tmp_path,
     (lambda d: d.update(seed="eleven"), "seed"),
     (lambda d: d["deployments"][0]["missions"][1].update(duration_h=-1), "duration_h"),
     (lambda d: d["deployments"][0].update(start="June 2015"), "ISO-8601"),
+    (lambda d: d["deployments"][0]["missions"][0].update(commissioning=["depth"]), "commissioning"),
+    (lambda d: d["deployments"][0]["missions"][0].update(commissioning=["buoyancy"]), "needs a plant"),
 ])
 def test_bad_definitions_are_config_errors_naming_the_file(tmp_path, small_definition, edit, message):
     data = yaml.safe_load(small_definition.read_text())

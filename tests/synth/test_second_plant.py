@@ -383,13 +383,21 @@ def test_the_synth_command_flies_a_plant_mission(tmp_path):
         f"name: second\nseed: {SEED}\nsettings: {configs / 'synth.yaml'}\nmission_gap_s: 600.0\n"
         f"vehicles: {{tethys: {configs / 'vehicles' / 'tethys.yaml'}}}\n"
         "deployments:\n  - vehicle: tethys\n    start: 2021-08-11T00:00:00Z\n    missions:\n"
-        f"      - {{duration_h: 0.25, plant: {PLANT.file}, hidden_effects: {{elevator_lag: 0.8}}}}\n"
-        "      - {duration_h: 0.25}\n")
+        f"      - {{duration_h: 0.25, plant: {PLANT.file}, hidden_effects: {{elevator_lag: 0.8}},\n"
+        "          commissioning: [speed, buoyancy]}\n"
+        "      - {duration_h: 0.25, commissioning: [speed]}\n")
     assert main(["synth", str(tmp_path / "archive"), "--definition", str(definition)]) == 0
     truths = sorted((tmp_path / "archive" / "truth").glob("*.json"))
     first, second = (json.loads(p.read_text()) for p in truths)
     assert first["plant"] == PLANT.name and first["hidden_effects"]["elevator_lag"] == 0.8
     assert "plant" not in second
+    # the commissioning sweeps: every buoyancy setting on the plant, every speed level on both
+    settings_cc = sorted(v for _, v in first["plan"]["buoyancy_commands_cc_from_neutral"])
+    assert settings_cc == sorted(SETTINGS.plan.buoyancy_sweep_cc)
+    low, high = SETTINGS.plan.speed_range
+    levels = np.round(np.arange(low, high + 1e-9, SETTINGS.plan.speed_quantum), 12).tolist()
+    for truth in (first, second):
+        assert sorted(v for _, v in truth["plan"]["speed_commands"]) == levels
     for truth in (first, second):
         assert len(build_tables(read_log(tmp_path / "archive" / truth["log"])).state) > 2000
 
