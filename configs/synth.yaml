@@ -61,10 +61,11 @@ plan:
   heading_interval_range_s: [900.0, 3600.0]   # time between heading changes [s]
   # A commissioning buoyancy sweep (second plant only; draw_flight_plan buoyancy_sweep): each setting, relative to
   # neutral [cc, + = light], for an equal share of the mission. 300 cc is 3 N of net weight, inside the range of
-  # the hidden buoyancy offsets (effect_priors, 0.1-0.5 kg): the fins then fly the angles of attack a heavy or light mission flies
-  # them at (beyond a 9.7 deg stall at the slow speeds), which a neutral log never reaches. The Gazebo
-  # testDepthVBS logs move the engine 209 cc off neutral. With +-120 cc (bench seeds --references 1
-  # --buoyancy-sweep, seed 2027) the two missions hiding 0.25-0.3 kg stayed at 1.52 and 1.58x the floor.
+  # the hidden buoyancy offsets (effect_priors, 0.1-0.5 kg), for the fins and the hull to carry as on a heavy or
+  # light mission (seed 2035's reference, its fitted windows reached 7.1 deg of fin angle of attack, 95th percentile
+  # per window: still short of the plant's 9.7 deg stall). The Gazebo testDepthVBS logs move the engine 209 cc off
+  # neutral. With +-120 cc (bench seeds --references 1 --buoyancy-sweep, seed 2027) the two missions hiding
+  # 0.25-0.3 kg stayed at 1.52 and 1.58x the floor.
   buoyancy_sweep_cc: [-300.0, -150.0, 0.0, 150.0, 300.0]
 
 logging:

@@ -416,7 +416,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sweep", action="store_true",
                         help="seeds: the reference missions fly every speed level (a commissioning speed sweep)")
     parser.add_argument("--buoyancy-sweep", action="store_true",
-                        help="seeds: the reference missions fly every buoyancy-engine setting of plan.buoyancy_sweep_cc")
+                        help="seeds: the reference missions fly every buoyancy-engine setting of "
+                             "plan.buoyancy_sweep_cc (a commissioning buoyancy sweep)")
     args = parser.parse_args(argv)
     internal = {"_plain": lambda a: _partial_run_seconds(float(a[0])), "_synth": lambda a: _synthesise(float(a[0]), a[1], a[2]),
                 "_synth2": lambda a: _synthesise_second_plant(float(a[0]), a[1], a[2]),

@@ -133,7 +133,8 @@ def mission_data(tables: MissionTables, vehicle: VehicleConfig, settings: Calibr
     that speed, the reference's propulsion model; the propeller torque
     acts while the propeller turns; the buoyancy engine enters relative to its median setting (a constant
     departure from neutral is the ``buoyancy_offset`` extension), at the vehicle's ``buoyancy_engine_x``, and
-    so does the water's density, at the centre of buoyancy, where the log has a CTD (`density_volume`). The logged pitch is corrected by the vehicle's ``pitch_sensor_bias``.
+    so does the water's density, at the centre of buoyancy, where the log has a CTD (`density_volume`). The
+    logged pitch is corrected by the vehicle's ``pitch_sensor_bias``.
     """
     state, control = tables.state, tables.control
     mission = str(tables.metadata.get("mission_id", "mission"))

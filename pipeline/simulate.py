@@ -359,8 +359,8 @@ def run_segments(vehicle: VehicleConfig | VehicleCoefficients, controls: Control
     offsets = np.concatenate(([0], np.cumsum(length)[:-1])).astype(np.int64)
     out = np.empty((int(length.sum()), len(STATE_NAMES)))
     _run_segments(vc, physical, elevator, controls.rudder, controls.thrust, controls.torque,
-                  controls.mass_position, controls.buoyancy_volume, controls.engine_volume, forced_values, mask, x0, start, length,
-                  param_index, offsets, float(controls.dt), out)
+                  controls.mass_position, controls.buoyancy_volume, controls.engine_volume, forced_values, mask, x0,
+                  start, length, param_index, offsets, float(controls.dt), out)
     return out
 
 

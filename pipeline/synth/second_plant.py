@@ -666,8 +666,9 @@ def delayed_servo(delay_line: np.ndarray, k: int, lag_steps: float) -> float:
 
 @kernel
 def _fly_kernel(pc, gains, noise, water, effect, depth_min, depth_max, speed_step, speed_values, heading_step,
-                heading_values, engine_step, engine_values, fault_kind, fault_start, fault_end, fault_value, x0, battery0, n_steps, dt,
-                fast_every, slow_every, pitch_guard, seed, fast_out, slow_out, acting_first, acting_last):
+                heading_values, engine_step, engine_values, fault_kind, fault_start, fault_end, fault_value, x0,
+                battery0, n_steps, dt, fast_every, slow_every, pitch_guard, seed, fast_out, slow_out, acting_first,
+                acting_last):
     """The closed-loop flight of the second plant; fills the FlightRecord streams.
 
     ``effect`` = [elevator offset rad, backlash rad, lag s, buoyancy offset kg, cg_x offset m, pitch damping

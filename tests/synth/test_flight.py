@@ -244,7 +244,8 @@ def test_a_buoyancy_sweep_flies_every_setting_and_leaves_the_rest_of_the_plan_as
         assert np.array_equal(getattr(plain, name), getattr(swept, name)), name
     assert plain.engine_at_neutral and not swept.engine_at_neutral
     assert np.allclose(sorted(swept.buoyancy_values), np.array(sorted(settings.plan.buoyancy_sweep_cc)) * 1e-6)
-    assert np.allclose(np.diff(np.append(swept.buoyancy_change_s, 7200.0)), 7200.0 / len(settings.plan.buoyancy_sweep_cc))
+    shares = np.diff(np.append(swept.buoyancy_change_s, 7200.0))
+    assert np.allclose(shares, 7200.0 / len(settings.plan.buoyancy_sweep_cc))
 
 
 def test_the_first_plant_refuses_a_plan_that_moves_the_buoyancy_engine(flight, settings):
