@@ -302,12 +302,16 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     fitted on the split windows, only the ``fit.refined_starts`` lowest in MAP cost on the full windows are fitted
     on them, the dearer fit (what that gained and cost: ``configs/structure.yaml``).
 
-    From one log, the log's pitch-damping and lift-slope scales, x_G offset, elevator lag and buoyancy offset are
-    carried into M_q|q|, dCL, x_G,fixed, the elevator delay and ρ (`coefficients_absorbing`): that log sees only
-    their products and sums, and
-    the fit may have split them anyhow (dCL 9.04 with a lift-slope scale 0.52 on a second-plant mission);
-    without them the catalogue afterwards started from a model the fit never flew and ended 1.30 deg off where
-    the structural fit held out 0.25 deg. Those estimates and intervals are the carried ones.
+    The logs' pitch-damping and lift-slope scales, x_G offsets, elevator lags and buoyancy offsets, averaged over
+    the logs, are carried into M_q|q|, dCL, x_G,fixed, the elevator delay and ρ (`coefficients_absorbing`). From one
+    log the log sees only their products and sums, and the fit may have split them anyhow (dCL 9.04 with a
+    lift-slope scale 0.52 on a second-plant mission); without them the catalogue afterwards started from a model
+    the fit never flew and ended 1.30 deg off where the structural fit held out 0.25 deg. From several, what their
+    effects share is the vehicle's as much as the coefficient is, and the data cannot tell them apart: the prior
+    splits it, and what it leaves in the effects the file would lose. From two effect-free 2 h second-plant
+    references flown with a buoyancy sweep, without it, the effect-free missions diagnosed on their file each
+    named a buoyancy offset (-0.08 to -0.13 kg: ρ's prior, 0.43 kg of buoyancy, is tighter than the effects' 0.7
+    kg). Those estimates and intervals are the carried ones.
     """
     problem = JointProblem(vehicle, logs, settings, structure)
     result = _fit_with_restarts(problem, problem.neutral, structure.fit)
@@ -327,18 +331,13 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     posterior = _posterior(jacobian, problem.data_rows, problem.prior_sd)
     correlation = posterior.correlation
     steps = lowo_steps(jacobian, residual, problem.rows, result.values, problem.lower, problem.upper)
-    at_bound = estimates_at_bound(problem, result.values)
     s = len(structure.coefficients)
     effects = {log.data.mission: dict(zip(EXTENSION_NAMES, map(float, result.values[s + k * len(EXTENSION_NAMES):
                                                                              s + (k + 1) * len(EXTENSION_NAMES)])))
                for k, log in enumerate(logs)}
-    # One log sees a scale and its coefficient only as their product (a lift-slope scale and dCL, ...): the
-    # identified model carries the product, else the catalogue restarts from a model the fit never flew.
-    carried = len(logs) == 1
-    # Each identified value as the fit's values give it, carried or not: its interval and the file's covariance
-    # are those of that value (a product or sum one log determines), not of the coefficient alone.
-    names = problem.structure_names + (tuple(n for n in CARRIED_BY if n not in problem.structure_names)
-                                       if carried else ())
+    # Each identified value as the fit's values give it, carrying the logs' mean effects: its interval and the
+    # file's covariance are those of that value (a product or sum the logs determine), not of the coefficient alone.
+    names = problem.structure_names + tuple(n for n in CARRIED_BY if n not in problem.structure_names)
     # A pitch-sensor bias is common to all of a log's windows, so no jackknife sees it: each log's, one s.d.
     # (the sensor tolerance the selection takes too), moves the identified trim by one Gauss–Newton step.
     bias = math.radians(settings.selection.pitch_sensor_sd_deg)
@@ -350,20 +349,25 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
         change[rows] = moved - residual[rows]
         sensor_steps.append(gauss_newton_shift(jacobian, change))
     values, replicates, laplace, sensor, covariance = _identified_values(
-        vehicle, problem, names, carried, result.values, result.values + steps, posterior, np.array(sensor_steps))
+        vehicle, problem, names, result.values, result.values + steps, posterior, np.array(sensor_steps))
+    # the fitted value behind each identified one: a coefficient's own, or the logs' mean of the effect it carries
+    # (in the first log's place, whose bounds and prior every log's share)
+    behind = result.values.copy()
+    behind[s:s + len(EXTENSION_NAMES)] = result.values[s:].reshape(-1, len(EXTENSION_NAMES)).mean(axis=0)
+    at_bound = estimates_at_bound(problem, behind)
     estimates = []
     for i, name in enumerate(names):
         j = i if i < s else s + EXTENSION_NAMES.index(CARRIED_BY[name])
         # a carried coefficient that is not fitted itself (the elevator delay) is the file's value plus the
         # effect, with the effect's bounds and prior moved by the file's value
-        shift = 0.0 if i < s else float(values[i] - result.values[j])
+        shift = 0.0 if i < s else float(values[i] - behind[j])
         high = jackknife_interval(replicates[:, i], float(values[i]))[1]
         half = math.hypot(max(high - float(values[i]), 1.96 * math.sqrt(max(float(laplace[i, i]), 0.0))),
                           1.96 * math.sqrt(float(sensor[i, i])))
         low, high = float(values[i]) - half, float(values[i]) + half
         lower, upper = float(problem.lower[j]) + shift, float(problem.upper[j]) + shift
         # an effect resting at its neutral bound (no lag) is not at a bound
-        resting = i >= s and abs(float(result.values[j]) - float(problem.neutral[j])) <= float(problem.steps[j])
+        resting = i >= s and abs(float(behind[j]) - float(problem.neutral[j])) <= float(problem.steps[j])
         estimates.append(StructureEstimate(name, float(values[i]), vehicle.units.get(name, ""),
                                            (max(low, lower), min(high, upper)),
                                            (float(problem.neutral[j]) + shift, float(problem.prior_sd[j])),
@@ -389,24 +393,22 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
                                    explained, uncertainty, envelope)
 
 
-def _identified_values(vehicle: VehicleConfig, problem: JointProblem, names: Sequence[str], carried: bool,
-                       values: np.ndarray, replicates: np.ndarray, posterior: Posterior,
+def _identified_values(vehicle: VehicleConfig, problem: JointProblem, names: Sequence[str], values: np.ndarray, replicates: np.ndarray, posterior: Posterior,
                        sensor_steps: np.ndarray) -> tuple[np.ndarray, ...]:
     """The identified values of ``names`` at the fit's ``values``, at each of its jackknife ``replicates`` (the fit
     without each window), the Laplace posterior's covariance and that of the logs' pitch-sensor biases (one
     ``sensor_steps`` row per log: the shift of ``values`` one s.d. of its bias makes) mapped to them, and their
     covariance [SI]: the jackknife's plus the Laplace posterior's plus the sensors'.
-    From one log (``carried``) a coefficient carries its effect (`coefficients_absorbing`), so a product or sum the
-    log determines keeps its small variance even where each term alone is known only to its prior. As each
+    A coefficient carries its effect averaged over the logs (`coefficients_absorbing`), so a product or sum the
+    logs determine keeps its small variance even where each term alone is known only to its prior. As each
     interval takes the larger of the two half-widths, the covariance errs wide, by at most √2 in s.d."""
     s = len(problem.structure_names)
 
     def identified(x: np.ndarray) -> np.ndarray:
         out = dict(zip(problem.structure_names, map(float, x[:s])))
-        if carried:
-            fitted = vehicle.replace(**out)
-            out.update(coefficients_absorbing(fitted.coefficients,
-                                              dict(zip(EXTENSION_NAMES, map(float, x[s:s + len(EXTENSION_NAMES)])))))
+        mean_effects = x[s:].reshape(-1, len(EXTENSION_NAMES)).mean(axis=0)
+        out.update(coefficients_absorbing(vehicle.replace(**out).coefficients,
+                                          dict(zip(EXTENSION_NAMES, map(float, mean_effects)))))
         return np.array([out[n] for n in names])
 
     at = identified(values)

@@ -10,6 +10,7 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pipeline.cli import main
@@ -86,3 +87,36 @@ def test_a_carried_coefficients_interval_is_that_of_the_value_the_file_holds(ide
     for (name, entry), sd in zip(structure.items(), [math.sqrt(v) for v in known.covariance.diagonal()]):
         half = (entry["ci95"][1] - entry["ci95"][0]) / 2
         assert entry["ci95_clipped"] or 0.85 * half <= 1.96 * sd <= 1.5 * half, f"{context}: {name} {entry}, s.d. {sd:.4g}"
+
+
+def test_logs_identified_together_leave_what_their_effects_share_in_the_file(tmp_path):
+    """Two still-water logs of one vehicle, flown with one buoyancy offset (size and sign drawn), identified together
+    from tethys.yaml: the data cannot tell a shared offset from ρ, so the file must carry what their effects share.
+    A third log with the same offset, diagnosed on that file, then names no buoyancy offset. (Left to the prior,
+    which puts most of a shared offset in the logs' effects, every effect-free mission diagnosed on a file identified
+    from two references named one: `python -m pipeline.bench seeds --references 2`.)"""
+    from pipeline.bench import _log_tables
+    from pipeline.calibration_settings import load_calibration_settings
+    from pipeline.diagnose import diagnose_missions
+    from pipeline.diagnose.structure import write_identified_vehicle
+
+    rng = np.random.default_rng(BASE_SEED + 510)
+    offset = float(rng.choice([-1.0, 1.0]) * rng.uniform(0.2, 0.4))
+    plant = still_water_plant(tmp_path)
+    tables = []
+    for k in range(3):
+        mission = synthesise_second_plant_mission(tmp_path / f"m{k}", duration_s=3600.0, seed=BASE_SEED + 511 + k,
+                                                  effect=("buoyancy_offset", offset), plant_file=plant,
+                                                  start_s=1.7e9 + k * 86400.0)
+        vehicle, log_tables = _log_tables(str(mission.log_path))
+        tables.append(log_tables)
+    settings = load_calibration_settings()
+    first, second = diagnose_missions(tables[:2], vehicle, settings)
+    assert first.structure is not None and first.structure is second.structure
+    identified = load_vehicle_config(write_identified_vehicle(first.structure, vehicle, tmp_path / "tethys.yaml"))
+    (third,) = diagnose_missions(tables[2:], identified, settings)
+    result = third.as_json()
+    estimate = result["parameters"]["buoyancy_offset"]
+    context = f"hidden {offset:.3f} kg on all three; the third log's estimate {estimate:.3f} kg"
+    assert "buoyancy_offset" not in {c["name"] for c in result["causes"]}, context
+    assert abs(estimate) < 0.25 * abs(offset), context
