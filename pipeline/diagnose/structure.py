@@ -355,6 +355,7 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     behind = result.values.copy()
     behind[s:s + len(EXTENSION_NAMES)] = result.values[s:].reshape(-1, len(EXTENSION_NAMES)).mean(axis=0)
     at_bound = estimates_at_bound(problem, behind)
+    mean_effects = dict(zip(EXTENSION_NAMES, map(float, behind[s:s + len(EXTENSION_NAMES)])))
     estimates = []
     for i, name in enumerate(names):
         j = i if i < s else s + EXTENSION_NAMES.index(CARRIED_BY[name])
@@ -366,6 +367,10 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
                           1.96 * math.sqrt(float(sensor[i, i])))
         low, high = float(values[i]) - half, float(values[i]) + half
         lower, upper = float(problem.lower[j]) + shift, float(problem.upper[j]) + shift
+        if i < s and name in CARRIED_BY:
+            # the catalogue bounds the fitted coefficient; the value that carries the logs' mean effect (a lift slope
+            # fitted at 11.5 times a scale of 1.15) is bounded where the carry takes those bounds, not clipped there
+            lower, upper = sorted(_carried(vehicle, name, bound, mean_effects) for bound in (lower, upper))
         # an effect resting at its neutral bound (no lag) is not at a bound
         resting = i >= s and abs(float(behind[j]) - float(problem.neutral[j])) <= float(problem.steps[j])
         estimates.append(StructureEstimate(name, float(values[i]), vehicle.units.get(name, ""),
@@ -391,6 +396,11 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     return StructureIdentification(missions, tuple(estimates), effects,
                                    tuple(map(float, posterior.singular)), determined, tuple(classes), advice, identified, result,
                                    explained, uncertainty, envelope)
+
+
+def _carried(vehicle: VehicleConfig, name: str, value: float, effects: Mapping[str, float]) -> float:
+    """Coefficient ``name`` at ``value`` [SI] as it carries ``effects`` (`coefficients_absorbing`)."""
+    return coefficients_absorbing(vehicle.replace(**{name: value}).coefficients, effects)[name]
 
 
 def _identified_values(vehicle: VehicleConfig, problem: JointProblem, names: Sequence[str], values: np.ndarray, replicates: np.ndarray, posterior: Posterior,

@@ -106,6 +106,8 @@ def test_identified_vehicle_file_reads_back_with_its_sources(gazebo, tethys):
         # half-widths (the jackknife's with a t quantile, up to 2.2 for the windows here, against 1.96)
         half = (entry["ci95"][1] - entry["ci95"][0]) / 2
         assert entry["ci95_clipped"] or 0.85 * half <= 1.96 * sd <= 1.5 * half, entry
+        # a value carrying the logs' mean effect may pass its coefficient's bound; its interval still holds it
+        assert entry["ci95"][0] <= entry["estimate"] <= entry["ci95"][1], entry
     # the windows the structure was fitted on: a later log flown elsewhere is told its coefficients are extrapolated
     envelope = vehicle.envelope
     assert all(r["mission"] in envelope.source for r in results)
