@@ -50,11 +50,6 @@ coefficients:
     bounds: [-3000.0, -50.0]
     step: 10.0
     source: "cross-flow drag from an assumed drag coefficient: half of the App. A value"
-  Mww:
-    prior_sd: 58.0
-    bounds: [-400.0, 200.0]
-    step: 2.0
-    source: "cross-flow drag's pitch moment from an assumed drag distribution along the hull: sd = |App. A value|, as Muw (osrf/lrauv's Gazebo Tethys has none)"
   fin_lift_slope:
     prior_sd: 2.0
     bounds: [1.0, 12.0]
@@ -165,7 +160,6 @@ separating_data:            # what would separate the members of a class, for th
   Mqq: "fast pitch reversals (large q|q|) at low speed"
   Mqdot: "elevator steps: the pitch acceleration right after a step"
   Zww: "steep dives at low speed (large w|w|)"
-  Mww: "slow flight off neutral buoyancy (large w|w|), at several buoyancy settings"
   fin_lift_slope: "elevator steps at several speeds in the linear range"
   fin_x: "elevator steps at several speeds: the fin's heave force and pitch moment in ratio"
   fin_stall_angle: "elevator steps beyond 10 deg"

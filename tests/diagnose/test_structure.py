@@ -50,12 +50,8 @@ def test_munk_moment_is_identified_far_below_the_default(gazebo, tethys):
     default = tethys.coefficients.Muw
     for result in results:
         muw = next(e for e in result["structure"] if e["name"] == "Muw")
-        # far below the default, alone or with the class that holds it: these neutral yo-yos fly the hull at few
-        # angles of attack, so the hull terms may be known only together (M_uw ~ Z_uw ~ Z_ww once M_w|w| is fitted
-        # too), and then the report names the class and what would separate it
-        advice = result["structure_identifiability"]["separating_data"]
-        for holding in (c for c in result["structure_identifiability"]["equivalence_classes"] if "Muw" in c):
-            assert advice[" ~ ".join(holding)]
+        classes = result["structure_identifiability"]["equivalence_classes"]
+        assert not any("Muw" in c for c in classes)  # determined on its own, not only as a combination
         assert muw["ci95"][1] < 0.25 * default and muw["prior"]["centre"] == default
         assert {"name", "estimate", "unit", "ci95", "prior"} <= set(muw)
 
