@@ -120,6 +120,20 @@ def test_identified_vehicle_file_reads_back_with_its_sources(gazebo, tethys):
         "The vehicle file's model does not describe")
 
 
+def test_a_value_carried_past_its_coefficients_bound_keeps_an_interval_that_holds_it(tethys):
+    # A catalogue whose lift slope may not pass 6.5 /rad, where the Gazebo runs want twice that: the fitted slope
+    # stops at the bound and the logs' lift-slope scales take the rest, which the identified value carries.
+    settings = load_structure_settings()
+    (slope,) = [c for c in settings.coefficients if c.name == "fin_lift_slope"]
+    structure = replace(settings, coefficients=tuple(replace(c, upper=6.5) if c is slope else c
+                                                     for c in settings.coefficients))
+    tables = [tabulate(identify_log(log_entry(str(path))), tethys) for path in sorted(DATA.glob("*.csv"))]
+    diagnosis = diagnose_missions(tables, tethys, load_calibration_settings(), structure)[0]
+    (carried,) = [e for e in diagnosis.as_json()["structure"] if e["name"] == "fin_lift_slope"]
+    assert carried["estimate"] > 6.5, carried  # else this catalogue does not test what it is meant to
+    assert carried["ci95"][0] <= carried["estimate"] <= carried["ci95"][1], carried
+
+
 def test_a_structure_worse_than_the_file_model_on_held_out_windows_is_not_kept(tethys):
     # A catalogue that can only make the model worse: z_G held above the centre of buoyancy (top-heavy).
     settings = load_structure_settings()
