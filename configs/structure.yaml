@@ -141,6 +141,15 @@ fit:                        # the joint MAP fit (pipeline/diagnose/structure.py)
                             # a poor minimum (M_uw -86, M_qq -44, Z_ww -2307) held out 1.86 -> 1.64x the floor and no
                             # longer named an elevator offset of 0.15 deg, one other 1.70 -> 1.67x, the rest unchanged;
                             # bench identify 39.7 s CPU (34.1 s with 2 draws both refined, 63.9 s with 4 all refined)
+  window_cost_cap: 9.0      # a window costing more than this many times the median window at the fit is weighted down
+                            # to it, and the fit continued: one window of a regime the model cannot fly otherwise
+                            # decides the structure. Seed 2043's first reference (bench seeds --references 2
+                            # --buoyancy-sweep): one 60 s yo-yo reversal at 0.6 m/s, 300 cc heavy, the elevator at its
+                            # 15 deg limit where the plant's fins stall, held 97 % of that log's cost (841,000 of
+                            # 871,000, median window 550); the two references held out 2.08 and 2.40x their floor
+                            # (1.45 and 1.25x capped) and the twenty missions named 9, 9 and 1 of 20 within 1.5x
+                            # (10, 10 and 19 capped). Three times the median window's RMS, so a window of ordinary
+                            # flight is never touched (seed 2035's references: none)
   xtol: 1.0e-8              # its step tolerance relative to |x|: coefficients of order 1e3 (Z_ww) sit beside
                             # x_G of order 1e-3 m, so the catalogue's coarser fit.xtol would stop x_G early
 

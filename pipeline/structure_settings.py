@@ -48,7 +48,9 @@ class StructureFitSettings:
     this many pieces (`pipeline.diagnose.structure.identify_structure`); ``prior_draws``: further starts drawn
     (Sobol, fixed) within ``prior_draw_spread`` prior standard deviations of the vehicle file's structure, each
     fitted on the windows cut into the first of ``split_windows`` pieces; ``refined_starts``: of those split-window
-    fits, this many with the lowest MAP cost on the full windows are then fitted on the full windows.
+    fits, this many with the lowest MAP cost on the full windows are then fitted on the full windows;
+    ``window_cost_cap``: a window whose cost at that fit exceeds this many times the median window's is weighted
+    down to it and the fit continued (`pipeline.diagnose.structure.window_weights`).
     """
 
     max_windows_per_log: int
@@ -62,6 +64,7 @@ class StructureFitSettings:
     prior_draws: int
     prior_draw_spread: float
     refined_starts: int
+    window_cost_cap: float
 
 
 @dataclass(frozen=True)
@@ -176,6 +179,9 @@ def load_structure_settings(path: str | Path | None = None) -> StructureSettings
     _positive(path, "fit.restart_gain", fit.restart_gain)
     _positive(path, "fit.prior_draw_spread", fit.prior_draw_spread)
     _positive(path, "fit.refined_starts", fit.refined_starts)
+    if not fit.window_cost_cap > 1.0:
+        raise ConfigError(path, f"fit.window_cost_cap: {fit.window_cost_cap}: expected more than 1 "
+                                "(times the median window's cost)")
     if fit.prior_draws < 0:
         raise ConfigError(path, f"fit.prior_draws: {fit.prior_draws}: expected 0 or more")
     if any(pieces < 2 for pieces in fit.split_windows):

@@ -96,6 +96,12 @@ class JointProblem:
         self.data_rows = int(offsets[-1])
         self.rows = [slice(o + r.start, o + r.stop) for p, o in zip(self.problems, offsets) for r in p.rows]
         self._offsets = offsets
+        self._row_weights = np.ones(self.data_rows)
+
+    def weigh_windows(self, weights: np.ndarray) -> None:
+        """Scale every residual row of window k (in ``rows`` order) by ``weights[k]`` from now on."""
+        for rows, weight in zip(self.rows, weights):
+            self._row_weights[rows] = weight
 
     def _log_problem(self, vehicle: VehicleConfig, data: MissionData, starts: np.ndarray, length: int) -> WindowProblem:
         """One log's windows: its extensions, then the shared structure."""
@@ -111,7 +117,7 @@ class JointProblem:
     def residual(self, values: np.ndarray) -> np.ndarray:
         values = np.asarray(values, dtype=float)
         parts = [p.residual(values[c]) for p, c in zip(self.problems, self._columns)]
-        return np.concatenate(parts + [self._prior(values)])
+        return np.concatenate([np.concatenate(parts) * self._row_weights, self._prior(values)])
 
     def recorded_as(self, values: np.ndarray, index: int, data: MissionData) -> tuple[slice, np.ndarray]:
         """Log ``index``'s rows of the residual and their values at ``values`` had that log recorded ``data``
@@ -119,7 +125,7 @@ class JointProblem:
         own = self.problems[index]
         moved = self._log_problem(own.vehicle, data, own.starts, own.length)
         rows = slice(int(self._offsets[index]), int(self._offsets[index + 1]))
-        return rows, moved.residual(np.asarray(values, dtype=float)[self._columns[index]])
+        return rows, moved.residual(np.asarray(values, dtype=float)[self._columns[index]]) * self._row_weights[rows]
 
     @contextmanager
     def projection_held_at(self, values: np.ndarray) -> Iterator[None]:
@@ -138,8 +144,9 @@ class JointProblem:
             residual, block = p.residual_and_jacobian(values[c])
             parts.append(residual)
             jacobian[o:o + residual.size, c] = block
+        jacobian[:self.data_rows] *= self._row_weights[:, None]
         jacobian[self.data_rows:, :] = np.diag(1.0 / self.prior_sd)
-        return np.concatenate(parts + [self._prior(values)]), jacobian
+        return np.concatenate([np.concatenate(parts) * self._row_weights, self._prior(values)]), jacobian
 
 
 @dataclass(frozen=True)
@@ -260,6 +267,17 @@ def _fit_with_restarts(problem: JointProblem, start: np.ndarray, settings: Struc
     return result
 
 
+def window_weights(residual: np.ndarray, rows: Sequence[slice], cap: float) -> np.ndarray:
+    """Per window (``rows`` of ``residual``), the weight that brings its cost down to ``cap`` times the median
+    window's where it is above that, else 1: a Huber-like bound at the window level, so that one window of a regime
+    the model cannot fly (its fins stalled at a reversal) does not decide the structure for all the others."""
+    costs = np.array([0.5 * float(np.sum(residual[r] ** 2)) for r in rows])
+    ceiling = cap * float(np.median(costs))
+    if ceiling <= 0.0:
+        return np.ones(costs.size)
+    return np.sqrt(ceiling / np.maximum(costs, ceiling))
+
+
 def prior_draws(problem: JointProblem, settings: StructureFitSettings) -> list[np.ndarray]:
     """``settings.prior_draws`` starting points: the structure drawn from a scrambled Sobol sequence (fixed seed)
     uniformly within ``prior_draw_spread`` prior s.d. of the vehicle file's values, kept a step inside the
@@ -302,6 +320,12 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     fitted on the split windows, only the ``fit.refined_starts`` lowest in MAP cost on the full windows are fitted
     on them, the dearer fit (what that gained and cost: ``configs/structure.yaml``).
 
+    At the best fit a window costing more than ``fit.window_cost_cap`` times the median window is weighted down
+    to that (`window_weights`) and the fit continued from there; the posterior, the jackknife and the sensor steps
+    are those of the weighted problem, the held-out figures are not weighted. Seed 2043's two references of
+    `bench seeds --references 2 --buoyancy-sweep` held out 2.08 and 2.40x their floor unweighted, one window at the
+    fins' stall holding 97 % of one log's cost, and 1.45 and 1.25x weighted.
+
     The logs' pitch-damping and lift-slope scales, x_G offsets, elevator lags and buoyancy offsets, averaged over
     the logs, are carried into M_q|q|, dCL, x_G,fixed, the elevator delay and ρ (`coefficients_absorbing`). From one
     log the log sees only their products and sums, and the fit may have split them anyhow (dCL 9.04 with a
@@ -327,6 +351,10 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     for k in np.argsort(full_cost, kind="stable")[:structure.fit.refined_starts]:
         candidate = _fit_with_restarts(problem, first_fits[k], structure.fit)
         result = candidate if candidate.cost < result.cost else result
+    weights = window_weights(problem.residual(result.values), problem.rows, structure.fit.window_cost_cap)
+    if (weights < 1.0).any():
+        problem.weigh_windows(weights)
+        result = _fit_with_restarts(problem, result.values, structure.fit)
     residual, jacobian = problem.residual_and_jacobian(result.values)
     posterior = _posterior(jacobian, problem.data_rows, problem.prior_sd)
     correlation = posterior.correlation

@@ -2,6 +2,7 @@
 MBARI's LRAUV application (tests/data/lrauv-app-csv, osrf/lrauv), from the default tethys.yaml with no edits."""
 import json
 import math
+import os
 import re
 from dataclasses import replace
 from pathlib import Path
@@ -15,7 +16,8 @@ from pipeline.archive import identify_log, log_entry
 from pipeline.calibration_settings import load_calibration_settings
 from pipeline.diagnose import PreparedLog, confounded_with_structure, diagnose_missions, structure_windows
 from pipeline.diagnose.selection import Cause
-from pipeline.diagnose.structure import StructureIdentification, _classes, _posterior, explained_by_structure
+from pipeline.diagnose.structure import (StructureIdentification, _classes, _posterior, explained_by_structure,
+                                         window_weights)
 from pipeline.cli import main
 from pipeline.runner import tabulate
 from pipeline.structure_settings import CoefficientPrior, default_structure_path, load_structure_settings
@@ -209,3 +211,16 @@ def test_the_calibration_records_the_identified_structure(gazebo, tethys):
         model = calibration.vehicle_model(tethys)
         assert all(getattr(model.coefficients, n) == pytest.approx(v, rel=1e-12) for n, v in identified.items())
         assert Calibration.from_dict(calibration.to_dict()).version == calibration.version
+
+
+def test_a_window_far_costlier_than_the_others_is_weighted_down_to_the_cap_and_no_other_is():
+    rng = np.random.default_rng(int(os.environ.get("LRAUV_TEST_SEED", "0")) + 37)
+    rows = [slice(k * 50, (k + 1) * 50) for k in range(21)]
+    residual = rng.normal(size=21 * 50)
+    odd = int(rng.integers(21))
+    residual[rows[odd]] *= rng.uniform(10.0, 40.0)  # a window the model cannot fly
+    weights = window_weights(np.append(residual, rng.normal(size=5)), rows, 9.0)  # prior rows after the windows
+    costs = np.array([0.5 * np.sum(residual[r] ** 2) for r in rows])
+    assert np.all(np.delete(weights, odd) == 1.0)
+    assert weights[odd] < 1.0
+    assert 0.5 * np.sum((weights[odd] * residual[rows[odd]]) ** 2) == pytest.approx(9.0 * np.median(costs))
