@@ -380,10 +380,10 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
         vehicle, problem, names, result.values, result.values + steps, posterior, np.array(sensor_steps))
     # the fitted value behind each identified one: a coefficient's own, or the logs' mean of the effect it carries
     # (in the first log's place, whose bounds and prior every log's share)
+    mean_effects = _mean_effects(result.values, s)
     behind = result.values.copy()
-    behind[s:s + len(EXTENSION_NAMES)] = result.values[s:].reshape(-1, len(EXTENSION_NAMES)).mean(axis=0)
+    behind[s:s + len(EXTENSION_NAMES)] = list(mean_effects.values())
     at_bound = estimates_at_bound(problem, behind)
-    mean_effects = dict(zip(EXTENSION_NAMES, map(float, behind[s:s + len(EXTENSION_NAMES)])))
     estimates = []
     for i, name in enumerate(names):
         j = i if i < s else s + EXTENSION_NAMES.index(CARRIED_BY[name])
@@ -426,13 +426,19 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
                                    explained, uncertainty, envelope)
 
 
+def _mean_effects(values: np.ndarray, structure_count: int) -> dict[str, float]:
+    """Each extension averaged over the logs, from a joint parameter vector (`JointProblem`)."""
+    means = values[structure_count:].reshape(-1, len(EXTENSION_NAMES)).mean(axis=0)
+    return dict(zip(EXTENSION_NAMES, map(float, means)))
+
+
 def _carried(vehicle: VehicleConfig, name: str, value: float, effects: Mapping[str, float]) -> float:
     """Coefficient ``name`` at ``value`` [SI] as it carries ``effects`` (`coefficients_absorbing`)."""
     return coefficients_absorbing(vehicle.replace(**{name: value}).coefficients, effects)[name]
 
 
-def _identified_values(vehicle: VehicleConfig, problem: JointProblem, names: Sequence[str], values: np.ndarray, replicates: np.ndarray, posterior: Posterior,
-                       sensor_steps: np.ndarray) -> tuple[np.ndarray, ...]:
+def _identified_values(vehicle: VehicleConfig, problem: JointProblem, names: Sequence[str], values: np.ndarray,
+                       replicates: np.ndarray, posterior: Posterior, sensor_steps: np.ndarray) -> tuple[np.ndarray, ...]:
     """The identified values of ``names`` at the fit's ``values``, at each of its jackknife ``replicates`` (the fit
     without each window), the Laplace posterior's covariance and that of the logs' pitch-sensor biases (one
     ``sensor_steps`` row per log: the shift of ``values`` one s.d. of its bias makes) mapped to them, and their
@@ -444,9 +450,7 @@ def _identified_values(vehicle: VehicleConfig, problem: JointProblem, names: Seq
 
     def identified(x: np.ndarray) -> np.ndarray:
         out = dict(zip(problem.structure_names, map(float, x[:s])))
-        mean_effects = x[s:].reshape(-1, len(EXTENSION_NAMES)).mean(axis=0)
-        out.update(coefficients_absorbing(vehicle.replace(**out).coefficients,
-                                          dict(zip(EXTENSION_NAMES, map(float, mean_effects)))))
+        out.update(coefficients_absorbing(vehicle.replace(**out).coefficients, _mean_effects(x, s)))
         return np.array([out[n] for n in names])
 
     at = identified(values)
