@@ -87,6 +87,8 @@ coefficients:
   fin_min_drag:      {value: 0.03,    unit: "-", source: "robsFins.m: Cd0, minimum reaction drag"}
   fin_oswald_efficiency: {value: 0.9, unit: "-", source: "robsFins.m: ec, span efficiency of the induced drag"}
   fin_stall_angle:   {value: 0.5235987755982988, unit: rad, source: "robsFins.m: 30 deg, no lift beyond"}
+  fin_lift_kept_past_stall: {value: 0.0, unit: "-", source: "robsFins.m: no lift beyond the stall (the fraction of the stall's lift coefficient kept past it)"}
+  fin_lift_slope_past_stall: {value: 0.0, unit: 1/rad, source: "robsFins.m: no lift beyond the stall (the lift coefficient's slope past it)"}
   fin_speed_cutoff:  {value: 0.001,   unit: m/s, source: "robsFins.m: no fin force below this local flow speed"}
 
   # --- propulsion ------------------------------------------------------------------------------------

@@ -23,6 +23,9 @@ fin_offset
     Distance of every fin from the hull centreline [m] (App. A "zfin").
 fin_crossflow_drag, fin_min_drag, fin_oswald_efficiency
     CDC, Cd0 and e of the fin model: C_L = dCL·α + (CDC/ARE)·α|α|, C_D = Cd0 + C_L²/(π·ARE·e).
+fin_lift_kept_past_stall, fin_lift_slope_past_stall
+    Fin lift beyond the stall angle: the fraction [-] of the lift coefficient at the stall kept there, and
+    the lift coefficient's slope [1/rad] further on (`pipeline.vehicle.model.fin_force`).
 fin_speed_cutoff
     Local flow speed [m/s] below which a fin makes no force (the fin model's guard against 0/0).
 elevator_rate, elevator_limit, rudder_rate, rudder_limit
@@ -122,6 +125,8 @@ class VehicleCoefficients(NamedTuple):
     fin_min_drag: float
     fin_oswald_efficiency: float
     fin_stall_angle: float
+    fin_lift_kept_past_stall: float
+    fin_lift_slope_past_stall: float
     fin_speed_cutoff: float
     propeller_torque: float
     speed_per_prop_rate: float

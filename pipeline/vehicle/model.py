@@ -231,9 +231,11 @@ def fin_force(vc: VehicleCoefficients, y_f: float, z_f: float, delta: float, is_
 
     MBARI's fin model as the reference used it: the local flow at the fin includes the body rates
     (v_fin = ν_lin + ω × r_fin); the flow angle is γ = w_fin/u_fin for an elevator and −v_fin/u_fin for a
-    rudder, and the angle of attack α = δ + γ; C_L = dCL·α + (CDC/ARE)·α|α| below the stall angle and 0
-    beyond; C_D = Cd0 + C_L²/(π·ARE·e). The model resolves lift L and drag D by α into the fin frame and
-    by δ into body axes; the two rotations compose to one by γ, which is what is computed here
+    rudder, and the angle of attack α = δ + γ; C_L = dCL·α + (CDC/ARE)·α|α| below the stall angle α_s, and
+    beyond it the fraction ``fin_lift_kept_past_stall`` of C_L(α_s) plus
+    ``fin_lift_slope_past_stall``·(|α| − α_s), never changing sign (both 0 in robsFins.m: no lift beyond; a
+    LiftDrag fin keeps its stall lift and loses it at its own slope); C_D = Cd0 + C_L²/(π·ARE·e). The model resolves lift L and drag D by α into the fin
+    frame and by δ into body axes; the two rotations compose to one by γ, which is what is computed here
     (elevator: X = L sin γ − D cos γ, Z = −L cos γ − D sin γ). ``lift_slope_scale`` [-] multiplies dCL.
     No force when the axial flow at the fin is below the cut-off speed (the model assumes forward flow).
     """
@@ -245,11 +247,16 @@ def fin_force(vc: VehicleCoefficients, y_f: float, z_f: float, delta: float, is_
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     flow_angle = -vf / uf if is_rudder else wf / uf
     alpha = delta + flow_angle
-    if abs(alpha) < vc.fin_stall_angle:
+    stall = vc.fin_stall_angle
+    if abs(alpha) < stall:
         lift_coef = (lift_slope_scale * vc.fin_lift_slope * alpha
                      + vc.fin_crossflow_drag / vc.fin_aspect_ratio * alpha * abs(alpha))
     else:
-        lift_coef = 0.0
+        at_stall = (lift_slope_scale * vc.fin_lift_slope * stall
+                    + vc.fin_crossflow_drag / vc.fin_aspect_ratio * stall * stall)
+        past = max(0.0, vc.fin_lift_kept_past_stall * at_stall
+                   + vc.fin_lift_slope_past_stall * (abs(alpha) - stall))
+        lift_coef = past if alpha > 0.0 else -past
     drag_coef = vc.fin_min_drag + lift_coef * lift_coef / (math.pi * vc.fin_aspect_ratio * vc.fin_oswald_efficiency)
     dynamic_force = 0.5 * vc.rho * vc.fin_area * (uf * uf + vf * vf + wf * wf)
     lift, drag = dynamic_force * lift_coef, dynamic_force * drag_coef

@@ -87,6 +87,29 @@ def test_no_fin_lift_beyond_stall(tethys):
     assert beyond[0] == pytest.approx(-drag_only)
 
 
+@pytest.mark.parametrize("kept, slope", [(1.0, 0.0), (0.6, -1.1), (0.3, -4.0)])
+def test_fin_lift_past_stall_keeps_a_fraction_of_the_stall_lift_and_follows_its_own_slope(tethys, kept, slope):
+    vc = tethys.replace(fin_lift_kept_past_stall=kept, fin_lift_slope_past_stall=slope).coefficients
+    stall = vc.fin_stall_angle
+    just_below = -fin_forces(vc, stall - 1e-7, 0.0, 1.0, 1.0, 0, 0, 0, 0, 0)[2]
+    for beyond in (stall + 1e-7, stall + 0.1):
+        lift = -fin_forces(vc, beyond, 0.0, 1.0, 1.0, 0, 0, 0, 0, 0)[2]
+        mirrored = fin_forces(vc, -beyond, 0.0, 1.0, 1.0, 0, 0, 0, 0, 0)[2]
+        # z of a deflected fin in still water is -L cos 0 - D sin 0 = -L: a lift coefficient straight from z
+        expected = kept * just_below + 2 * 0.5 * vc.rho * vc.fin_area * slope * (beyond - stall)
+        assert lift == pytest.approx(expected, rel=1e-5)
+        assert mirrored == pytest.approx(lift, rel=1e-12)
+
+
+def test_fin_lift_past_stall_never_changes_sign(tethys):
+    vc = tethys.replace(fin_lift_kept_past_stall=0.3, fin_lift_slope_past_stall=-4.0).coefficients
+    far = vc.fin_stall_angle + 0.5  # where 0.3 of the stall's lift, falling at 4 /rad, would have crossed zero
+    drag_only = 4 * 0.5 * vc.rho * vc.fin_area * vc.fin_min_drag
+    for delta in (far, -far):
+        force = fin_forces(vc, delta, 0.0, 1.0, 1.0, 0, 0, 0, 0, 0)
+        assert force[2] == pytest.approx(0.0, abs=1e-9) and force[0] == pytest.approx(-drag_only)
+
+
 def test_fin_forces_damp_pitch_rate(tethys):
     vc = tethys.coefficients
     # pitching nose up (q > 0) moves the tail down: the fins push it back up, a nose-down moment
