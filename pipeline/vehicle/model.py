@@ -234,10 +234,11 @@ def fin_force(vc: VehicleCoefficients, y_f: float, z_f: float, delta: float, is_
     rudder, and the angle of attack α = δ + γ; C_L = dCL·α + (CDC/ARE)·α|α| below the stall angle α_s, and
     beyond it the fraction ``fin_lift_kept_past_stall`` of C_L(α_s) plus
     ``fin_lift_slope_past_stall``·(|α| − α_s), never changing sign (both 0 in robsFins.m: no lift beyond; a
-    LiftDrag fin keeps its stall lift and loses it at its own slope); C_D = Cd0 + C_L²/(π·ARE·e). The model resolves lift L and drag D by α into the fin
-    frame and by δ into body axes; the two rotations compose to one by γ, which is what is computed here
-    (elevator: X = L sin γ − D cos γ, Z = −L cos γ − D sin γ). ``lift_slope_scale`` [-] multiplies dCL.
-    No force when the axial flow at the fin is below the cut-off speed (the model assumes forward flow).
+    LiftDrag fin keeps its stall lift and loses it at its own slope); C_D = Cd0 + C_L²/(π·ARE·e). The model
+    resolves lift L and drag D by α into the fin frame and by δ into body axes; the two rotations compose to
+    one by γ, which is what is computed here (elevator: X = L sin γ − D cos γ, Z = −L cos γ − D sin γ).
+    ``lift_slope_scale`` [-] multiplies dCL. No force when the axial flow at the fin is below the cut-off speed
+    (the model assumes forward flow).
     """
     x_f = vc.fin_x
     uf = u + q * z_f - r * y_f
