@@ -65,6 +65,16 @@ coefficients:
     bounds: [0.08, 0.8]
     step: 0.01
     source: "robsFins.m stalls at 30 deg; low-aspect-ratio fins stall anywhere from about 10 to 35 deg (0.15 rad)"
+  fin_lift_kept_past_stall:
+    prior_sd: 0.5
+    bounds: [0.0, 1.2]
+    step: 0.02
+    source: "robsFins.m keeps no lift past the stall (0, the file's value); low-aspect-ratio fins stall gently and keep much of their lift (a LiftDrag fin all of it, 1), so half of that either way. The stall is the angle of the largest lift, so at most all of it; the bound lies beyond, so that a fin that keeps it all is not at a bound"
+  fin_lift_slope_past_stall:
+    prior_sd: 2.0
+    bounds: [-6.0, 0.0]
+    step: 0.05
+    source: "robsFins.m: 0 (no lift to follow); a stalled fin loses what it keeps over some 30 deg, a slope of 1-2 /rad, so 2. Past the angle of the largest lift the lift never grows"
   x_g_fixed:
     prior_sd: 0.002
     bounds: [-0.02, 0.02]
@@ -172,6 +182,8 @@ separating_data:            # what would separate the members of a class, for th
   fin_lift_slope: "elevator steps at several speeds in the linear range"
   fin_x: "elevator steps at several speeds: the fin's heave force and pitch moment in ratio"
   fin_stall_angle: "elevator steps beyond 10 deg"
+  fin_lift_kept_past_stall: "slow flight off neutral buoyancy (the fins carrying the weight past their stall), or elevator steps beyond the stall"
+  fin_lift_slope_past_stall: "slow flight off neutral buoyancy at several buoyancy settings past the stall"
   x_g_fixed: "several logs of this vehicle at different battery trims given together, or battery-only pitch tests"
   drop_weight_mass: "a log before and after the drop weight is released"
   rho: "the depth rate with the buoyancy engine at neutral, or a CTD density"

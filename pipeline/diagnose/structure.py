@@ -51,7 +51,7 @@ from scipy.stats import qmc
 from pipeline.atomic import atomic_path
 from pipeline.calibrate import FitResult, FreeCoefficient, WindowProblem, fit
 from pipeline.calibration_settings import CalibrationSettings
-from pipeline.diagnose.envelope import envelope_of
+from pipeline.diagnose.envelope import envelope_of, window_flight
 from pipeline.diagnose.selection import estimates_at_bound, jackknife_interval, lowo_steps, gauss_newton_shift
 from pipeline.mission_data import MissionData
 from pipeline.jit import on_one_blas_thread
@@ -296,6 +296,46 @@ def prior_draws(problem: JointProblem, settings: StructureFitSettings) -> list[n
     return draws
 
 
+STALLED_START_PERCENTILE = 90.0
+"""The percentile over windows of their |fin angle of attack| (each window's
+`pipeline.diagnose.envelope.ANGLE_PERCENTILE`) where a stalled-fin start puts the stall: about a tenth of the
+windows fly past it."""
+
+
+PAST_STALL = ("fin_lift_kept_past_stall", "fin_lift_slope_past_stall")
+"""The structure catalogue's fin lift past the stall (`pipeline.vehicle.model.fin_force`)."""
+
+
+def with_stall_law_flown(structure: StructureSettings, angles: np.ndarray) -> StructureSettings:
+    """``structure`` without the lift past the stall where no window flies past the catalogue's lowest stall
+    (``angles``: each window's |fin angle of attack| [rad]): no sample could move it, so it stays the file's and
+    costs the fit no Jacobian columns."""
+    stall = next((c for c in structure.coefficients if c.name == "fin_stall_angle"), None)
+    if stall is None or angles.max() > stall.lower:
+        return structure
+    return replace(structure, coefficients=tuple(c for c in structure.coefficients if c.name not in PAST_STALL))
+
+
+def stalled_fin_start(problem: JointProblem, angles: np.ndarray, values: np.ndarray) -> np.ndarray | None:
+    """``values`` with the fins stalled inside what the windows fly (``angles``: each window's |fin angle of
+    attack| [rad], `pipeline.diagnose.envelope.window_flight`): the stall at their `STALLED_START_PERCENTILE`, all
+    of the stall's lift kept past it. From a stall past every sample (the file's 30 deg) no sample moves the
+    stall's Jacobian columns, and a fin that loses its lift at a lower stall moves the cost by a step, so no fit
+    from there finds a stall the windows flew through. None where ``values`` already stall inside what the
+    windows fly, or where the fit has no stall law (`with_stall_law_flown`)."""
+    names = problem.structure_names
+    if "fin_stall_angle" not in names or PAST_STALL[0] not in names:
+        return None
+    i, k = names.index("fin_stall_angle"), names.index(PAST_STALL[0])
+    if values[i] < angles.max():
+        return None
+    x = values.copy()
+    x[i] = np.clip(np.percentile(angles, STALLED_START_PERCENTILE), problem.lower[i] + problem.steps[i],
+                   problem.upper[i] - problem.steps[i])
+    x[k] = min(1.0, problem.upper[k] - problem.steps[k])
+    return x
+
+
 def _split(log: LogWindows, pieces: int) -> LogWindows:
     """Every window of ``log`` cut into ``pieces`` consecutive shorter ones."""
     length = log.length // pieces
@@ -320,6 +360,16 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     fitted on the split windows, only the ``fit.refined_starts`` lowest in MAP cost on the full windows are fitted
     on them, the dearer fit (what that gained and cost: ``configs/structure.yaml``).
 
+    No fit from the file's fins (robsFins.m: a stall at 30 deg, no lift past it) finds a stall the windows flew
+    through (`stalled_fin_start`). So where they fly past the catalogue's lowest stall, the file's structure with
+    the fins stalled among them is one more start, through the split windows and then on the full ones whatever
+    its cost there, and the best fit, unless it already stalls among them, is fitted again with its fins stalled
+    there. On four 1 h second-plant logs flown slow through a buoyancy sweep, the plant's LiftDrag fins stalling at
+    0.101, 0.120, 0.120 and 0.130 rad and keeping their lift (`tests/diagnose/test_structure_second_plant.py`),
+    the stall came out 0.088, 0.128, 0.113 and 0.176 rad with 1.02, 0.93, 1.03 and 0.61 of the lift kept; from
+    seed 2031's two sweep references of `bench seeds`, whose plant stalls at 0.17 rad, keeps all its lift and loses
+    it at 1.1 /rad, 0.200 rad [0.189, 0.211] with 0.72 [0.59, 0.85] kept, falling at 0.76 /rad [0, 1.88].
+
     At the best fit a window costing more than ``fit.window_cost_cap`` times the median window is weighted down
     to that (`window_weights`) and the fit continued from there; the posterior, the jackknife and the sensor steps
     are those of the weighted problem, the held-out figures are not weighted. Seed 2043's two references of
@@ -337,6 +387,8 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     named a buoyancy offset (-0.08 to -0.13 kg: ρ's prior, 0.43 kg of buoyancy, is tighter than the effects' 0.7
     kg). Those estimates and intervals are the carried ones.
     """
+    angles = np.concatenate([window_flight(log.data, vehicle, log.starts, log.length)[1] for log in logs])
+    structure = with_stall_law_flown(structure, angles)
     problem = JointProblem(vehicle, logs, settings, structure)
     result = _fit_with_restarts(problem, problem.neutral, structure.fit)
     burn_in = max(int(round(settings.windows.burn_in_s / log.data.controls.dt)) for log in logs)
@@ -348,8 +400,17 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
         starts += [(splits[0] if splits else problem, x) for x in prior_draws(problem, structure.fit)]
     first_fits = [_fit_with_restarts(first, start, structure.fit).values for first, start in starts]
     full_cost = [float(0.5 * np.sum(problem.residual(x) ** 2)) for x in first_fits]
-    for k in np.argsort(full_cost, kind="stable")[:structure.fit.refined_starts]:
+    refined = list(np.argsort(full_cost, kind="stable")[:structure.fit.refined_starts])
+    stalled = stalled_fin_start(problem, angles, problem.neutral)
+    if stalled is not None:  # a start of another kind: refined whatever its cost on the split windows
+        first_fits.append(_fit_with_restarts(splits[0] if splits else problem, stalled, structure.fit).values)
+        refined.append(len(first_fits) - 1)
+    for k in refined:
         candidate = _fit_with_restarts(problem, first_fits[k], structure.fit)
+        result = candidate if candidate.cost < result.cost else result
+    stalled = stalled_fin_start(problem, angles, result.values)
+    if stalled is not None:
+        candidate = _fit_with_restarts(problem, stalled, structure.fit)
         result = candidate if candidate.cost < result.cost else result
     weights = window_weights(problem.residual(result.values), problem.rows, structure.fit.window_cost_cap)
     if (weights < 1.0).any():
@@ -399,8 +460,9 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
             # the catalogue bounds the fitted coefficient; the value that carries the logs' mean effect (a lift slope
             # fitted at 11.5 times a scale of 1.15) is bounded where the carry takes those bounds, not clipped there
             lower, upper = sorted(_carried(vehicle, name, bound, mean_effects) for bound in (lower, upper))
-        # an effect resting at its neutral bound (no lag) is not at a bound
-        resting = i >= s and abs(float(behind[j]) - float(problem.neutral[j])) <= float(problem.steps[j])
+        # an estimate resting at its prior's centre on a bound (no lag; no lift past the stall, as the file says) is
+        # where the data left it, not where they pushed it
+        resting = abs(float(behind[j]) - float(problem.neutral[j])) <= float(problem.steps[j])
         estimates.append(StructureEstimate(name, float(values[i]), vehicle.units.get(name, ""),
                                            (max(low, lower), min(high, upper)),
                                            (float(problem.neutral[j]) + shift, float(problem.prior_sd[j])),

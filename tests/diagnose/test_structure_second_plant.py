@@ -8,6 +8,7 @@ plant file; the diagnosis sees only the log. (The pycnocline with the log's CTD:
 import json
 import math
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +17,7 @@ import pytest
 from pipeline.cli import main
 from pipeline.synth import load_synth_settings
 from pipeline.synth.second_plant import load_plant_config, write_plant_with
-from pipeline.synth.second_plant_mission import synthesise_second_plant_mission
+from pipeline.synth.second_plant_mission import synthesise_plant_mission, synthesise_second_plant_mission
 from pipeline.vehicle.config import load_vehicle_config
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -120,3 +121,37 @@ def test_logs_identified_together_leave_what_their_effects_share_in_the_file(tmp
     context = f"hidden {offset:.3f} kg on all three; the third log's estimate {estimate:.3f} kg"
     assert "buoyancy_offset" not in {c["name"] for c in result["causes"]}, context
     assert abs(estimate) < 0.25 * abs(offset), context
+
+
+def fly_slow_through_a_buoyancy_sweep(folder: Path, seed: int, **plant_coefficients: float) -> Path:
+    """A 1 h still-water log of the plant with ``plant_coefficients`` replaced, flown at 0.6-0.8 m/s through the
+    commissioning buoyancy sweep (+-300 cc): at the slowest speeds the fins carry up to 3 N of net weight."""
+    plant = write_plant_with((), folder / "plant.yaml", **plant_coefficients)
+    settings = load_synth_settings()
+    slow = replace(settings, plan=replace(settings.plan, speed_range=(0.6, 0.8)))
+    mission = synthesise_plant_mission(load_plant_config(plant), folder / "archive", np.random.default_rng(seed),
+                                       start_s=1.7e9, duration_s=3600.0, settings=slow, buoyancy_sweep=True)
+    return mission.log_path
+
+
+def test_fins_flown_past_their_stall_are_identified_to_stall_there_and_keep_their_lift(tmp_path):
+    """The plant's LiftDrag fins stall at an angle drawn here and keep their lift past it; tethys.yaml's fins
+    (robsFins.m) stall at 30 deg and keep none. Drawn between 0.10 and 0.13 rad, the stall lies inside what such a
+    log flies (with a stall of 0.14 rad its windows reached 0.13 rad at most). From tethys.yaml the identified
+    stall lies inside the angles the windows flew, near the plant's, with most of the lift kept past it: from the
+    file's stall alone no sample would move either (`pipeline.diagnose.structure.stalled_fin_start`). The model's
+    fins are not the plant's (a cross-flow term, their own lift slope and moment arm), so the stall it finds is
+    its own: on seeds BASE_SEED + 520 to 523, 12 % low, 6 % high, 6 % low and 35 % high, the lift kept 1.02, 0.93,
+    1.03 and 0.61."""
+    rng = np.random.default_rng(BASE_SEED + 520)
+    stall = float(rng.uniform(0.10, 0.13))
+    log = fly_slow_through_a_buoyancy_sweep(tmp_path, int(rng.integers(2**32)), fin_stall_angle=stall)
+    out = tmp_path / "diagnosis.json"
+    assert main(["diagnose", str(log), "--json", str(out), "--report", str(tmp_path / "report")]) == 0
+    (result,) = json.loads(out.read_text())
+    structure = {entry["name"]: entry for entry in result["structure"]}
+    identified, kept = structure["fin_stall_angle"], structure["fin_lift_kept_past_stall"]
+    flown = load_vehicle_config(tmp_path / "report" / "tethys.identified.yaml").envelope.fin_angle_of_attack
+    context = f"plant's stall {stall:.3f} rad, flown to {flown:.3f}; identified {identified}, lift kept {kept}"
+    assert identified["estimate"] < flown and identified["estimate"] == pytest.approx(stall, rel=0.4), context
+    assert kept["estimate"] > 0.5 and not kept["at_bound"], context
