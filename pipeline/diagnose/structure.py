@@ -365,7 +365,7 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     the fins stalled among them is one more start, through the split windows and then on the full ones whatever
     its cost there, and the best fit, unless it already stalls among them, is fitted again with its fins stalled
     there. On four 1 h second-plant logs flown slow through a buoyancy sweep, the plant's LiftDrag fins stalling at
-    0.101, 0.120, 0.120 and 0.130 rad and keeping their lift (`tests/diagnose/test_structure_second_plant.py`),
+    0.101, 0.120, 0.120 and 0.130 rad and keeping their lift (the stall test of `tests/diagnose`),
     the stall came out 0.088, 0.128, 0.113 and 0.176 rad with 1.02, 0.93, 1.03 and 0.61 of the lift kept; from
     seed 2031's two sweep references of `bench seeds`, whose plant stalls at 0.17 rad, keeps all its lift and loses
     it at 1.1 /rad, 0.200 rad [0.189, 0.211] with 0.72 [0.59, 0.85] kept, falling at 0.76 /rad [0, 1.88].
