@@ -49,6 +49,8 @@ class StructureFitSettings:
     (Sobol, fixed) within ``prior_draw_spread`` prior standard deviations of the vehicle file's structure, each
     fitted on the windows cut into the first of ``split_windows`` pieces; ``refined_starts``: of those split-window
     fits, this many with the lowest MAP cost on the full windows are then fitted on the full windows;
+    ``stalled_starts_max_logs``: the starts with the fins stalled among the windows
+    (`pipeline.diagnose.structure.stalled_fin_start`) run where at most this many logs are fitted together;
     ``window_cost_cap``: a window whose cost at that fit exceeds this many times the median window's is weighted
     down to it and the fit continued (`pipeline.diagnose.structure.window_weights`).
     """
@@ -64,6 +66,7 @@ class StructureFitSettings:
     prior_draws: int
     prior_draw_spread: float
     refined_starts: int
+    stalled_starts_max_logs: int
     window_cost_cap: float
 
 
@@ -184,6 +187,8 @@ def load_structure_settings(path: str | Path | None = None) -> StructureSettings
                                 "(times the median window's cost)")
     if fit.prior_draws < 0:
         raise ConfigError(path, f"fit.prior_draws: {fit.prior_draws}: expected 0 or more")
+    if fit.stalled_starts_max_logs < 0:
+        raise ConfigError(path, f"fit.stalled_starts_max_logs: {fit.stalled_starts_max_logs}: expected 0 or more")
     if any(pieces < 2 for pieces in fit.split_windows):
         raise ConfigError(path, f"fit.split_windows: {list(fit.split_windows)}: every entry cuts a window in 2 or more")
     adequacy = typed_section(data, "adequacy", AdequacySettings, path)

@@ -362,13 +362,14 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
 
     No fit from the file's fins (robsFins.m: a stall at 30 deg, no lift past it) finds a stall the windows flew
     through (`stalled_fin_start`). So where they fly past the catalogue's lowest stall, the file's structure with
-    the fins stalled among them is one more start, through the split windows and then on the full ones whatever
-    its cost there, and the best fit, unless it already stalls among them, is fitted again with its fins stalled
-    there. On four 1 h second-plant logs flown slow through a buoyancy sweep, the plant's LiftDrag fins stalling at
-    0.101, 0.120, 0.120 and 0.130 rad and keeping their lift (the stall test of `tests/diagnose`),
-    the stall came out 0.088, 0.128, 0.113 and 0.176 rad with 1.02, 0.93, 1.03 and 0.61 of the lift kept; from
-    seed 2031's two sweep references of `bench seeds`, whose plant stalls at 0.17 rad, keeps all its lift and loses
-    it at 1.1 /rad, 0.200 rad [0.189, 0.211] with 0.72 [0.59, 0.85] kept, falling at 0.76 /rad [0, 1.88].
+    the fins stalled among them is one more start, through the split windows and then on the full ones whatever its
+    cost there, and the best fit, unless it already stalls among them, is fitted again with its fins stalled there,
+    where at most ``fit.stalled_starts_max_logs`` logs are fitted together. On four 1 h second-plant logs flown slow
+    through a buoyancy sweep, the plant's LiftDrag fins stalling at 0.101, 0.120, 0.120 and 0.130 rad and keeping
+    their lift (the stall test of `tests/diagnose`), the stall came out 0.088, 0.128, 0.113 and 0.176 rad with 1.02,
+    0.93, 1.03 and 0.61 of the lift kept; from seed 2031's two sweep references of `bench seeds`, whose plant stalls
+    at 0.17 rad, keeps all its lift and loses it at 1.1 /rad, 0.200 rad [0.189, 0.211] with 0.72 [0.59, 0.85] kept,
+    falling at 0.76 /rad [0, 1.88].
 
     At the best fit a window costing more than ``fit.window_cost_cap`` times the median window is weighted down
     to that (`window_weights`) and the fit continued from there; the posterior, the jackknife and the sensor steps
@@ -401,14 +402,15 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     first_fits = [_fit_with_restarts(first, start, structure.fit).values for first, start in starts]
     full_cost = [float(0.5 * np.sum(problem.residual(x) ** 2)) for x in first_fits]
     refined = list(np.argsort(full_cost, kind="stable")[:structure.fit.refined_starts])
-    stalled = stalled_fin_start(problem, angles, problem.neutral)
+    stall_starts = len(logs) <= structure.fit.stalled_starts_max_logs  # each costs a joint fit, as a draw does
+    stalled = stalled_fin_start(problem, angles, problem.neutral) if stall_starts else None
     if stalled is not None:  # a start of another kind: refined whatever its cost on the split windows
         first_fits.append(_fit_with_restarts(splits[0] if splits else problem, stalled, structure.fit).values)
         refined.append(len(first_fits) - 1)
     for k in refined:
         candidate = _fit_with_restarts(problem, first_fits[k], structure.fit)
         result = candidate if candidate.cost < result.cost else result
-    stalled = stalled_fin_start(problem, angles, result.values)
+    stalled = stalled_fin_start(problem, angles, result.values) if stall_starts else None
     if stalled is not None:
         candidate = _fit_with_restarts(problem, stalled, structure.fit)
         result = candidate if candidate.cost < result.cost else result
