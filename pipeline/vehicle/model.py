@@ -249,15 +249,13 @@ def fin_force(vc: VehicleCoefficients, y_f: float, z_f: float, delta: float, is_
     flow_angle = -vf / uf if is_rudder else wf / uf
     alpha = delta + flow_angle
     stall = vc.fin_stall_angle
-    if abs(alpha) < stall:
-        lift_coef = (lift_slope_scale * vc.fin_lift_slope * alpha
-                     + vc.fin_crossflow_drag / vc.fin_aspect_ratio * alpha * abs(alpha))
-    else:
-        at_stall = (lift_slope_scale * vc.fin_lift_slope * stall
-                    + vc.fin_crossflow_drag / vc.fin_aspect_ratio * stall * stall)
-        past = max(0.0, vc.fin_lift_kept_past_stall * at_stall
-                   + vc.fin_lift_slope_past_stall * (abs(alpha) - stall))
-        lift_coef = past if alpha > 0.0 else -past
+    attached = min(abs(alpha), stall)  # the attached-flow law up to the stall, and its lift there beyond
+    lift_magnitude = (lift_slope_scale * vc.fin_lift_slope * attached
+                      + vc.fin_crossflow_drag / vc.fin_aspect_ratio * attached * attached)
+    if abs(alpha) >= stall:
+        lift_magnitude = max(0.0, vc.fin_lift_kept_past_stall * lift_magnitude
+                             + vc.fin_lift_slope_past_stall * (abs(alpha) - stall))
+    lift_coef = math.copysign(lift_magnitude, alpha)
     drag_coef = vc.fin_min_drag + lift_coef * lift_coef / (math.pi * vc.fin_aspect_ratio * vc.fin_oswald_efficiency)
     dynamic_force = 0.5 * vc.rho * vc.fin_area * (uf * uf + vf * vf + wf * wf)
     lift, drag = dynamic_force * lift_coef, dynamic_force * drag_coef
