@@ -363,13 +363,19 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     No fit from the file's fins (robsFins.m: a stall at 30 deg, no lift past it) finds a stall the windows flew
     through (`stalled_fin_start`). So where they fly past the catalogue's lowest stall, the file's structure with
     the fins stalled among them is one more start, through the split windows and then on the full ones whatever its
-    cost there, and the best fit, unless it already stalls among them, is fitted again with its fins stalled there,
-    where at most ``fit.stalled_starts_max_logs`` logs are fitted together. On four 1 h second-plant logs flown slow
-    through a buoyancy sweep, the plant's LiftDrag fins stalling at 0.101, 0.120, 0.120 and 0.130 rad and keeping
-    their lift (the stall test of `tests/diagnose`), the stall came out 0.088, 0.128, 0.113 and 0.176 rad with 1.02,
-    0.93, 1.03 and 0.61 of the lift kept; from seed 2031's two sweep references of `bench seeds`, whose plant stalls
-    at 0.17 rad, keeps all its lift and loses it at 1.1 /rad, 0.200 rad [0.189, 0.211] with 0.72 [0.59, 0.85] kept,
-    falling at 0.76 /rad [0, 1.88].
+    cost there, and every fit on the full windows from the split-window fits, and the best fit if it is none of
+    them, is fitted again with its fins stalled there unless it already stalls among them, where at most
+    ``fit.stalled_starts_max_logs`` logs are fitted together. Seed 2043's one sweep reference of `bench seeds`
+    (--references 1 --buoyancy-sweep) shows why every such fit: its best fit, stalled from the file's structure, sat
+    at a MAP cost of 6.15e5 with the fins 0.81 m aft, a lift slope of 7.6 and Z_ww -2310 (held out 3.01x its floor,
+    and the twenty missions diagnosed on it named 1 of 10 effects), while the one of those fits with its fins 1.12 m
+    aft, not stalled (8.76e5), stalled reached 3.24e4 (1.16x; the missions 10 of 10), which only a start at the
+    plant's own values reached otherwise. On four 1 h second-plant logs flown slow through a buoyancy sweep, the
+    plant's LiftDrag fins stalling at 0.101, 0.120, 0.120 and 0.130 rad and keeping their lift (the stall test of
+    `tests/diagnose`), the best fit alone stalled put the stall at 0.088, 0.128, 0.113 and 0.176 rad with 1.02,
+    0.93, 1.03 and 0.61 of the lift kept; from seed 2031's two sweep references, whose plant stalls at 0.17 rad,
+    keeps all its lift and loses it at 1.1 /rad, 0.200 rad [0.189, 0.211] with 0.72 [0.59, 0.85] kept, falling at
+    0.76 /rad [0, 1.88].
 
     At the best fit a window costing more than ``fit.window_cost_cap`` times the median window is weighted down
     to that (`window_weights`) and the fit continued from there; the posterior, the jackknife and the sensor steps
@@ -407,13 +413,14 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     if stalled is not None:  # a start of another kind: refined whatever its cost on the split windows
         first_fits.append(_fit_with_restarts(splits[0] if splits else problem, stalled, structure.fit).values)
         refined.append(len(first_fits) - 1)
-    for k in refined:
-        candidate = _fit_with_restarts(problem, first_fits[k], structure.fit)
-        result = candidate if candidate.cost < result.cost else result
-    stalled = stalled_fin_start(problem, angles, result.values) if stall_starts else None
-    if stalled is not None:
-        candidate = _fit_with_restarts(problem, stalled, structure.fit)
-        result = candidate if candidate.cost < result.cost else result
+    refits = [_fit_with_restarts(problem, first_fits[k], structure.fit) for k in refined]
+    result = min([result, *refits], key=lambda r: r.cost)
+    probed = refits if any(result is r for r in refits) else [result, *refits]
+    for candidate in probed:  # a poor fit of good fins can stall into the best, a good fit of poor fins not
+        stalled = stalled_fin_start(problem, angles, candidate.values) if stall_starts else None
+        if stalled is not None:
+            probe = _fit_with_restarts(problem, stalled, structure.fit)
+            result = probe if probe.cost < result.cost else result
     weights = window_weights(problem.residual(result.values), problem.rows, structure.fit.window_cost_cap)
     if (weights < 1.0).any():
         problem.weigh_windows(weights)
