@@ -151,8 +151,9 @@ fit:                        # the joint MAP fit (pipeline/diagnose/structure.py)
                             # a poor minimum (M_uw -86, M_qq -44, Z_ww -2307) held out 1.86 -> 1.64x the floor and no
                             # longer named an elevator offset of 0.15 deg, one other 1.70 -> 1.67x, the rest unchanged;
                             # bench identify 39.7 s CPU (34.1 s with 2 draws both refined, 63.9 s with 4 all refined)
-  stalled_starts_max_logs: 2 # the starts with the fins stalled among the windows (one through the split windows, one
-                            # from the best fit: three more joint fits) run where at most this many logs are fitted
+  stalled_starts_max_logs: 2 # the starts with the fins stalled among the windows (one through the split windows, and
+                            # each refined fit and the best fit again: three or four more joint fits; at 9b0db02,
+                            # with the best fit alone stalled again, three) run where at most this many logs are fitted
                             # together, as the drawn starts run from one: from seed 2031's two sweep references
                             # (bench seeds --references 2 --buoyancy-sweep) they found the plant's stall and took
                             # the missions within 1.5x of the floor from 19 to 20 of 20; on the second-plant test
