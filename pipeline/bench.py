@@ -292,7 +292,10 @@ def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027, reference
     commissioning logs, then ``diagnose --vehicle`` on each deployment; with ``sweep`` those fly every speed level
     for an equal share (`pipeline.synth.flight.draw_flight_plan`), with ``buoyancy_sweep`` every buoyancy-engine
     setting of ``plan.buoyancy_sweep_cc``. Each mission's held-out windows beyond the
-    envelope the structure was identified over (`pipeline.diagnose.envelope`) are counted apart."""
+    envelope the structure was identified over (`pipeline.diagnose.envelope`) are counted apart, and so is a hidden
+    effect not named but reported as not told apart from the structure (``confounded_with_structure``,
+    ``absorbed_by_structure``): from its own log alone that is the honest answer, and it is not a miss without a
+    word."""
     from pipeline.calibration_settings import load_calibration_settings
     from pipeline.diagnose import diagnose_missions
     from pipeline.synth import EffectsRequest, load_synth_settings
@@ -321,13 +324,15 @@ def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027, reference
         causes = {c["name"]: c["estimate"] for c in d["causes"]}
         twins = {c["name"]: c for c in d["confounded_with_structure"]}
         confounded = ", ".join(f"{n} {c['estimate']:.3g} ~ {' ~ '.join(c['class'])}" for n, c in twins.items())
+        absorbed = [a["name"] for a in d["absorbed_by_structure"]]
+        untested = f"; not tested, the structure from this log took them in: {', '.join(absorbed)}" if absorbed else ""
         uncertain = ", ".join(f"{c['name']} {c['estimate']:.3g} [{c['ci95'][0]:.3g}, {c['ci95'][1]:.3g}]"
                               for c in d["within_uncertainty"])
         truth = mission.extensions.in_units().get(kind) if kind else None
         if kind:
             hit = kind in causes and abs(causes[kind] - truth) <= 0.25 * abs(truth)
             named += hit
-            in_class += kind in twins
+            in_class += kind in twins or kind in absorbed
         else:
             hit = not causes
             quiet += hit
@@ -345,20 +350,22 @@ def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027, reference
         hidden = f"{kind} {truth:.3g}" if kind else "nothing"
         print(f"hidden {hidden}: named {', '.join(f'{n} {v:.3g}' for n, v in causes.items()) or 'nothing'} "
               f"({'right' if hit else 'wrong'}){f'; not told apart from the structure: {confounded}' if confounded else ''}"
+              f"{untested}"
               f"{f'; within the uncertainty: {uncertain}' if uncertain else ''}; verdict {d['adequacy']['verdict']}; held-out RMSE "
               f"{d['heldout'].get('pitch_rmse_deg_after', math.nan):.3f} deg, {ratio:.1f}x the pitch noise, "
               f"{speed_ratio:.2f}x the floor with the speed's noise{beyond}", flush=True)
     keep.cleanup()
     source = f" from the vehicle identified from {references} reference missions" if references else ""
-    print(f"{hours:g} h second-plant missions{source}: effect named within 25 % on {named}/{count} (issue 11: >= 8; reported "
-          f"as not told apart from the structure on {in_class}), no cause on {quiet}/{count} without one (>= 9), held-out "
+    print(f"{hours:g} h second-plant missions{source}: effect named within 25 % on {named}/{count} (issue 11: >= 8), reported "
+          f"as not told apart from the structure on {in_class}, missed without a word on {count - named - in_class}; "
+          f"no cause on {quiet}/{count} without one (>= 9), held-out "
           f"RMSE within 1.5x the pitch noise on {near_floor}/{2 * count}, within 1.5x the floor with the speed's noise on "
           f"{near_speed_floor}/{2 * count}"
           + (f"; of the {len(far_and_outside)} beyond it, {sum(far_and_outside)} flew held-out windows beyond the "
              "envelope the structure was identified over" if references and far_and_outside else ""))
     return {"hours": hours, "seed": seed, "references": references, "sweep": sweep,
             "buoyancy_sweep": buoyancy_sweep, "named_within_25pct": named,
-            "effect_in_a_structure_class": in_class,
+            "effect_in_a_structure_class": in_class, "effect_missed_unreported": count - named - in_class,
             "no_cause_without_effect": quiet,
             "rmse_within_1p5_noise": near_floor, "rmse_within_1p5_floor_with_speed": near_speed_floor,
             "beyond_1p5_floor_with_windows_outside_envelope": sum(far_and_outside), "missions": 2 * count, "seconds": round(time.perf_counter() - start, 1)}

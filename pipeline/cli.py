@@ -152,8 +152,10 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
             named = ", ".join(f"{c['name']} {c['estimate']:.3g} {c['unit']}" for c in summary["causes"]) or "nothing beyond noise"
             gain = (f"held-out pitch RMSE {held['pitch_rmse_deg_before']:.2f} -> {held['pitch_rmse_deg_after']:.2f} deg"
                     if "pitch_rmse_deg_before" in held else "no window held out")
+            untested = ", ".join(a["name"] for a in summary["absorbed_by_structure"])
+            untested = f"; untested, taken in by the structure identified with this log: {untested}" if untested else ""
             print(f"{summary['mission']}: {summary['windows_used']} windows; model {summary['adequacy']['verdict']}; "
-                  f"causes: {named}; {gain}")
+                  f"causes: {named}{untested}; {gain}")
             if args.report:
                 args.report.mkdir(parents=True, exist_ok=True)
                 if diagnosis.structure is not None and identified_file is None:

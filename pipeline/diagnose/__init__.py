@@ -79,6 +79,7 @@ class Diagnosis:
     correlations: Mapping[str, float] = field(default_factory=dict)
     confounded: tuple[tuple[Cause, tuple[str, ...]], ...] = ()
     envelope: EnvelopeCheck | None = None  # held-out windows against the envelope the model was identified over
+    absorbed: tuple[tuple[str, tuple[str, ...]], ...] = ()  # untested effects and their class: the structure took them
 
     def calibration(self, *, code_version: str) -> Calibration:
         """The mission's calibrated model: every extension's value, the named causes' intervals and, when the
@@ -121,6 +122,7 @@ class Diagnosis:
             "at_bound": [c.as_json() for c in self.at_bound],
             "within_uncertainty": [c.as_json() for c in self.within_uncertainty],
             "confounded_with_structure": [{**c.as_json(), "class": list(members)} for c, members in self.confounded],
+            "absorbed_by_structure": [{"name": name, "class": list(members)} for name, members in self.absorbed],
             "equivalence_classes": [list(members) for members in self.equivalence_classes],
             "parameters": self.extensions.in_units(),
             "heldout": heldout,
@@ -315,15 +317,38 @@ def confounded_with_structure(causes: Sequence[Cause], structure: StructureIdent
         return tuple(causes), ()
     kept, confounded = [], []
     for cause in causes:
-        name = f"{mission}:{cause.name}"
-        members = next((c for c in structure.equivalence_classes if name in c), None)
-        if members is None and name in structure.explained_effects:
-            members = (name, *structure.explained_effects[name][1])
+        members = _class_with_structure(structure, mission, cause.name)
         if members is None:
             kept.append(cause)
         else:
             confounded.append((cause, members))
     return tuple(kept), tuple(confounded)
+
+
+def absorbed_by_structure(structure: StructureIdentification | None, mission: str,
+                          selected: Sequence[str]) -> tuple[tuple[str, tuple[str, ...]], ...]:
+    """The catalogue effects, of those not ``selected``, that this mission's log cannot tell apart from the
+    structure identified from it (its class, as `confounded_with_structure` finds it): neither named nor ruled
+    out. Fitted beside the structure from the same log, such an effect has gone into the identified coefficients
+    (a battery offset into x_G, a damping scale into M_qq), so the catalogue afterwards had nothing left of it to
+    find. Several logs given together do not separate it where they share it: what their effects share is the
+    vehicle's. What does is a vehicle file identified from other logs of the vehicle (references): diagnosed on it,
+    the effect is a departure from them, and tested; for a log the structure was not identified from, this is ()."""
+    if structure is None or mission not in structure.logs:
+        return ()
+    classes = ((effect, _class_with_structure(structure, mission, effect)) for effect in EXTENSION_NAMES
+               if effect not in selected)
+    return tuple((effect, members) for effect, members in classes if members is not None)
+
+
+def _class_with_structure(structure: StructureIdentification, mission: str, effect: str) -> tuple[str, ...] | None:
+    """The equivalence class of ``mission``'s ``effect`` with the structure, or the effect and the structural
+    coefficients that explain it together; None where the log tells it apart from them."""
+    name = f"{mission}:{effect}"
+    members = next((c for c in structure.equivalence_classes if name in c), None)
+    if members is None and name in structure.explained_effects:
+        members = (name, *structure.explained_effects[name][1])
+    return members
 
 
 def _envelope_check(final: _Calibrated, data: MissionData, windows: WindowSelection,
@@ -360,6 +385,8 @@ def _diagnosis(base: VehicleConfig, data: MissionData, windows: WindowSelection,
         heldout_before=before, heldout_after=final.heldout, adequacy=adequacy, base_vehicle=base,
         at_bound=selection.at_bound, within_uncertainty=selection.within_uncertainty, structure=structure, correlations=selection.correlations,
         envelope=_envelope_check(final, data, windows, structure, structure_settings),
+        absorbed=absorbed_by_structure(structure, data.mission, [c.name for c in (*selection.causes, *selection.at_bound,
+                                                                                  *selection.within_uncertainty)]),
     )
 
 

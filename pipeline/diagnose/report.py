@@ -120,7 +120,7 @@ def markdown(diagnosis: "Diagnosis", figures: dict[str, str]) -> str:
             flag = " (clipped at a bound)" if c["ci95_clipped"] else ""
             lines.append(f"| `{c['name']}` | {c['estimate']:.4g} {c['unit']} | [{c['ci95'][0]:.4g}, "
                          f"{c['ci95'][1]:.4g}]{flag} | {c['cv_gain_pitch_rmse_deg']:.3f} |")
-    elif d["within_uncertainty"] or d["at_bound"] or d["confounded_with_structure"]:
+    elif d["within_uncertainty"] or d["at_bound"] or d["confounded_with_structure"] or d["absorbed_by_structure"]:
         lines.append("No cause named:")
     else:
         lines.append("Nothing beyond noise: no extension reduces the cross-validated error consistently.")
@@ -134,6 +134,15 @@ def markdown(diagnosis: "Diagnosis", figures: dict[str, str]) -> str:
         lines.append(f"- `{c['name']}` was selected ({c['estimate']:.4g} {c['unit']}), but its 95 % interval "
                      f"[{c['ci95'][0]:.4g}, {c['ci95'][1]:.4g}] holds no effect once what no window shows is allowed "
                      "for (the log's timing, the pitch sensor's bias, the vehicle file's own uncertainty): not a cause.")
+    own = f"{d['mission']}:"
+    for a in d["absorbed_by_structure"]:
+        others = " ~ ".join(m for m in a["class"] if m != own + a["name"])
+        lines.append(f"- `{a['name']}` was not tested: the structure identified with this log ({others}) took in what "
+                     "it would do, and the log cannot tell the two apart; neither named nor ruled out.")
+    if d["absorbed_by_structure"]:
+        lines.append("- Diagnosed on a vehicle file identified from other logs of this vehicle (`lrauv-fdd diagnose "
+                     "--report` on those, then `--vehicle` with its file), each untested effect would be a departure "
+                     "from them, and tested.")
     lines += ["", "Selection rounds (leave-one-window-out, blocked by window):", ""]
     lines += [f"- {s.candidate}: CV pitch RMSE {s.cv_pitch_rmse_deg:.3f} deg, t = {s.t_statistic:.1f}, "
               f"relative gain {s.relative_gain:.1%} — {('removed' if s.candidate.startswith('-') else 'kept') if s.accepted else 'stopped'}" for s in diagnosis.steps]

@@ -14,7 +14,8 @@ from pipeline.calibrate import FitResult, WindowSelection
 from pipeline.calibration import Calibration
 from pipeline.archive import identify_log, log_entry
 from pipeline.calibration_settings import load_calibration_settings
-from pipeline.diagnose import PreparedLog, confounded_with_structure, diagnose_missions, structure_windows
+from pipeline.diagnose import (PreparedLog, absorbed_by_structure, confounded_with_structure, diagnose_missions,
+                                structure_windows)
 from pipeline.diagnose.selection import Cause
 from pipeline.diagnose.structure import (StructureIdentification, _classes, _posterior, explained_by_structure,
                                          window_weights)
@@ -73,6 +74,22 @@ def test_an_effect_the_log_cannot_tell_from_the_structure_is_not_a_cause(tethys)
         ("lift_slope_scale", identification.equivalence_classes[0]),
         ("elevator_lag", ("m1:elevator_lag", "Mqdot", "Zuq", "Muq"))]
     assert confounded_with_structure(named, None, "m1") == (tuple(named), ())
+
+
+def test_an_effect_the_log_cannot_tell_from_its_own_structure_is_reported_untested_not_absent(tethys):
+    """Not selected, an effect in a class with the structure identified with that same log was taken in by it: the
+    diagnosis says it was not tested; for a log the structure was not identified from, nothing is said."""
+    identification = StructureIdentification(
+        logs=("m1", "m2"), estimates=(), effects={}, singular_values=(), determined=(),
+        equivalence_classes=(("fin_lift_slope", "m1:lift_slope_scale"), ("x_g_fixed", "m2:cg_x_offset")),
+        separating_advice={}, vehicle=tethys, fit=FitResult((), np.zeros(0), 0.0, 0, True),
+        explained_effects={"m1:elevator_lag": (0.95, ("Mqdot", "Zuq", "Muq"))})
+    assert absorbed_by_structure(identification, "m1", ["lift_slope_scale"]) == (
+        ("elevator_lag", ("m1:elevator_lag", "Mqdot", "Zuq", "Muq")),)
+    assert [name for name, _ in absorbed_by_structure(identification, "m1", [])] == ["elevator_lag", "lift_slope_scale"]
+    assert absorbed_by_structure(identification, "m2", []) == (("cg_x_offset", ("x_g_fixed", "m2:cg_x_offset")),)
+    assert absorbed_by_structure(identification, "m3", []) == ()
+    assert absorbed_by_structure(None, "m1", []) == ()
 
 
 def test_an_effect_that_several_coefficients_explain_together_joins_their_class():

@@ -77,6 +77,25 @@ def test_the_identified_model_carries_the_logs_elevator_lag_as_the_vehicles_dela
     assert "elevator_lag" not in {cause["name"] for cause in result["causes"]}, context
 
 
+def test_effects_one_log_cannot_tell_from_its_own_structure_are_reported_untested(identified):
+    """From one log an x_G offset is x_G's, a buoyancy offset ρ's, a lift-slope scale the lift slope's and a damping
+    scale M_q|q|'s (the identified file carries them): the diagnosis says that it tested none of them, with the
+    coefficient it cannot tell each from, rather than reporting nothing found."""
+    _, result, _, context, identified_file = identified
+    mission = result["mission"]
+    absorbed = {a["name"]: a for a in result["absorbed_by_structure"]}
+    report = (identified_file.files[-1].parent / f"{mission}.md").read_text()
+    assert all(f"`{effect}` was not tested" in report for effect in absorbed), context
+    carriers = {"cg_x_offset": "x_g_fixed", "buoyancy_offset": "rho", "lift_slope_scale": "fin_lift_slope",
+                "pitch_damping_scale": "Mqq"}
+    for effect, carrier in carriers.items():
+        assert effect in absorbed, f"{context}: {effect} not reported, {sorted(absorbed)}"
+        key, members = f"{mission}:{effect}", absorbed[effect]["class"]
+        explained = result["structure_identifiability"]["effects_explained_by_structure"].get(key, {"with": []})
+        assert key in members and carrier in {*members, *explained["with"]}, f"{context}: {effect} {members}"
+    assert not set(absorbed) & {c["name"] for c in result["causes"]}, context
+
+
 def test_a_carried_coefficients_interval_is_that_of_the_value_the_file_holds(identified):
     """From one log the file holds M_q|q| times the log's damping scale, dCL times its lift-slope scale, x_G plus its
     x_G offset, ...: the log determines those, not each factor alone. Every interval, and the file's covariance, is
