@@ -102,6 +102,7 @@ def calibration_and_diagnosis(context: dg.AssetExecutionContext, state_table: pd
         "pitch RMSE before [deg]": float(held.get("pitch_rmse_deg_before", math.nan)),
         "pitch RMSE after [deg]": float(held.get("pitch_rmse_deg_after", math.nan)),
         "cannot tell apart": "; ".join(" ~ ".join(c) for c in summary["equivalence_classes"]) or "none",
+        "untested, taken in by the structure": ", ".join(a["name"] for a in summary["absorbed_by_structure"]) or "none",
         "beyond the identified envelope": (f"{envelope['heldout_windows_outside']} of {envelope['heldout_windows']} "
                                            "held-out windows" if envelope else "no envelope: the vehicle file states none"),
         "report": dg.MetadataValue.md(embed_figures(report, figures)),
