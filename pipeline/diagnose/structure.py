@@ -372,9 +372,9 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     aft, not stalled (8.76e5), stalled reached 3.24e4 (1.16x; the missions 10 of 10), which only a start at the
     plant's own values reached otherwise. On four 1 h second-plant logs flown slow through a buoyancy sweep, the
     plant's LiftDrag fins stalling at 0.101, 0.120, 0.120 and 0.130 rad and keeping their lift (the stall test of
-    `tests/diagnose`, LRAUV_TEST_SEED 20261213 to 20261216), the stall came out 0.088, 0.127, 0.114 and 0.142 rad with
-    0.99, 0.93, 1.00 and 0.98 of the lift kept (with the best fit alone stalled: 0.088, 0.128, 0.113 and 0.176 rad,
-    1.02, 0.93, 1.03 and 0.61); from seed 2031's two sweep references, whose plant stalls at 0.17 rad,
+    `tests/diagnose`, LRAUV_TEST_SEED 20261213 to 20261216), the stall came out 0.088, 0.128, 0.113 and 0.126 rad with
+    1.02, 0.93, 1.03 and 1.04 of the lift kept (with the best fit alone stalled the fourth was 0.176 rad, 0.61 kept);
+    from seed 2031's two sweep references, whose plant stalls at 0.17 rad,
     keeps all its lift and loses it at 1.1 /rad, 0.200 rad [0.189, 0.211] with 0.72 [0.59, 0.85] kept, falling at
     0.76 /rad [0, 1.88].
 

@@ -160,8 +160,8 @@ def test_fins_flown_past_their_stall_are_identified_to_stall_there_and_keep_thei
     stall lies inside the angles the windows flew, near the plant's, with most of the lift kept past it: from the
     file's stall alone no sample would move either (`pipeline.diagnose.structure.stalled_fin_start`). The model's
     fins are not the plant's (a cross-flow term, their own lift slope and moment arm), so the stall it finds is
-    its own: with LRAUV_TEST_SEED 20261213 to 20261216, 12 % low, 5 % high, 5 % low and 9 % high, the lift kept 0.99,
-    0.93, 1.00 and 0.98."""
+    its own: with LRAUV_TEST_SEED 20261213 to 20261216, 12 % low, 6 % high, 6 % low and 3 % low, the lift kept 1.02,
+    0.93, 1.03 and 1.04."""
     rng = np.random.default_rng(BASE_SEED + 520)
     stall = float(rng.uniform(0.10, 0.13))
     log = fly_slow_through_a_buoyancy_sweep(tmp_path, int(rng.integers(2**32)), fin_stall_angle=stall)
