@@ -325,7 +325,7 @@ def bench_seeds(hours: float = 2.0, count: int = 10, seed: int = 2027, reference
         twins = {c["name"]: c for c in d["confounded_with_structure"]}
         confounded = ", ".join(f"{n} {c['estimate']:.3g} ~ {' ~ '.join(c['class'])}" for n, c in twins.items())
         absorbed = [a["name"] for a in d["absorbed_by_structure"]]
-        untested = f"; not tested, the structure from this log took them in: {', '.join(absorbed)}" if absorbed else ""
+        untested = f"; untested, taken in by the structure identified with this log: {', '.join(absorbed)}" if absorbed else ""
         uncertain = ", ".join(f"{c['name']} {c['estimate']:.3g} [{c['ci95'][0]:.3g}, {c['ci95'][1]:.3g}]"
                               for c in d["within_uncertainty"])
         truth = mission.extensions.in_units().get(kind) if kind else None

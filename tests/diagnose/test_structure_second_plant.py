@@ -174,3 +174,44 @@ def test_fins_flown_past_their_stall_are_identified_to_stall_there_and_keep_thei
     context = f"plant's stall {stall:.3f} rad, flown to {flown:.3f}; identified {identified}, lift kept {kept}"
     assert identified["estimate"] < flown and identified["estimate"] == pytest.approx(stall, rel=0.4), context
     assert kept["estimate"] > 0.5 and not kept["at_bound"], context
+
+
+def test_an_effect_its_own_log_cannot_test_is_named_on_a_file_identified_from_a_reference(tmp_path):
+    """Issue 11's workflow in small (`python -m pipeline.bench seeds --references 1 --buoyancy-sweep` in full): one
+    effect-free 2 h reference of the shipped plant flown through the commissioning buoyancy sweep, identified from
+    tethys.yaml and written as a vehicle file; then a 2 h mission of the plant with one catalogue effect hidden, kind
+    and size drawn here. Diagnosed on its own log the effect is named within 25 % or reported untested
+    (`absorbed_by_structure`), never missed without a word; diagnosed on the reference's file it is named within 25 %
+    (on five seeds of that bench, 50 of 50)."""
+    from pipeline.bench import _log_tables
+    from pipeline.calibration_settings import load_calibration_settings
+    from pipeline.diagnose import diagnose_missions
+    from pipeline.diagnose.structure import write_identified_vehicle
+    from pipeline.synth import EffectsRequest
+    from pipeline.vehicle.extensions import CATALOGUE
+
+    rng = np.random.default_rng(BASE_SEED + 530)
+    kind = str(rng.choice([spec.name for spec in CATALOGUE]))
+    plant, synth, settings = load_plant_config(), load_synth_settings(), load_calibration_settings()
+    reference = synthesise_plant_mission(plant, tmp_path / "reference", np.random.default_rng(int(rng.integers(2**32))),
+                                         start_s=1.6e9, duration_s=7200.0, settings=synth, buoyancy_sweep=True)
+    mission = synthesise_plant_mission(plant, tmp_path / "mission", np.random.default_rng(int(rng.integers(2**32))),
+                                       start_s=1.7e9, duration_s=7200.0, settings=synth,
+                                       hidden_effects=EffectsRequest(drawn=frozenset({kind})))
+    truth = mission.extensions.in_units()[kind]
+    vehicle, reference_tables = _log_tables(str(reference.log_path))
+    _, tables = _log_tables(str(mission.log_path))
+
+    def named_right(result: dict) -> bool:
+        causes = {c["name"]: c["estimate"] for c in result["causes"]}
+        return kind in causes and abs(causes[kind] - truth) <= 0.25 * abs(truth)
+
+    (alone,) = (d.as_json() for d in diagnose_missions([tables], vehicle, settings))
+    untested = [a["name"] for a in alone["absorbed_by_structure"]]
+    context = f"hidden {kind} {truth:.4g}; on its own log named {alone['causes']}, untested {untested}"
+    assert named_right(alone) or kind in untested, context
+    (identified,) = diagnose_missions([reference_tables], vehicle, settings)
+    assert identified.structure is not None, context
+    file = load_vehicle_config(write_identified_vehicle(identified.structure, vehicle, tmp_path / "tethys.yaml"))
+    (on_file,) = (d.as_json() for d in diagnose_missions([tables], file, settings))
+    assert named_right(on_file), f"{context}; on the reference's file named {on_file['causes']}"
