@@ -374,9 +374,8 @@ def identify_structure(vehicle: VehicleConfig, logs: Sequence[LogWindows], setti
     plant's LiftDrag fins stalling at 0.101, 0.120, 0.120 and 0.130 rad and keeping their lift (the stall test of
     `tests/diagnose`, LRAUV_TEST_SEED 20261213 to 20261216), the stall came out 0.088, 0.128, 0.113 and 0.126 rad with
     1.02, 0.93, 1.03 and 1.04 of the lift kept (with the best fit alone stalled the fourth was 0.176 rad, 0.61 kept);
-    from seed 2031's two sweep references, whose plant stalls at 0.17 rad,
-    keeps all its lift and loses it at 1.1 /rad, 0.200 rad [0.189, 0.211] with 0.72 [0.59, 0.85] kept, falling at
-    0.76 /rad [0, 1.88].
+    from seed 2031's two sweep references, whose plant stalls at 0.17 rad, keeps all its lift and loses it at
+    1.1 /rad, 0.200 rad [0.189, 0.211] with 0.72 [0.59, 0.85] kept, falling at 0.76 /rad [0, 1.88].
 
     At the best fit a window costing more than ``fit.window_cost_cap`` times the median window is weighted down
     to that (`window_weights`) and the fit continued from there; the posterior, the jackknife and the sensor steps
